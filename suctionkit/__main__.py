@@ -1,0 +1,5 @@
+import sys
+
+from suctionkit.cli import main
+
+sys.exit(main())

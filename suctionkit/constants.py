@@ -1,0 +1,30 @@
+"""One source of truth for physical constants and numerical tolerances."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """Numerical tolerances shared by the library."""
+
+    unit_norm: float = 1e-6
+    """Largest accepted deviation of an approach vector's norm from 1 before it is renormalised."""
+    zero_norm: float = 1e-9
+    """Vectors shorter than this are degenerate."""
+    surface_distance_m: float = 2e-3
+    """A grasp point farther than this from the surface (along its approach) is invalid."""
+    merge_vertices_m: float = 1e-8
+    """Vertices closer than this are merged when a mesh is loaded."""
+    wrench_residual: float = 1e-3
+    """Resisted iff the QP residual min ||G alpha + w||^2 <= this (authors' code)."""
+
+
+TOL = Tolerances()
+
+GRAVITY_M_S2 = 9.81
+"""Standard gravity used for target wrenches and the simulator."""
+
+DEFAULT_DENSITY_KG_M3 = 1000.0
+"""Density assumed for meshes loaded without a mass or density (water; 3D prints are ~1100)."""

@@ -1,0 +1,106 @@
+"""The suction cup: geometry and material of the compliant spring model (paper Sec. IV)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+
+import numpy as np
+
+from suctionkit.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class SuctionCup:
+    """A circular single-bellow suction cup, modelled as a conical spring system.
+
+    Defaults are the paper's hardware (15 mm diameter cup) and model constants; see
+    ``DESIGN.md`` for each source.
+
+    Examples
+    --------
+    >>> cup = SuctionCup()
+    >>> round(cup.radius_m * 2, 3)
+    0.015
+    >>> wide = cup.replace(radius_m=0.01)
+    """
+
+    radius_m: float = 0.0075
+    """Radius r of the contact ring (the paper's cup is 15 mm in diameter)."""
+    height_m: float = 0.015
+    """Cone height h of the undeformed spring pyramid. h = 2r: the cone springs reach the 10 %
+    limit at about 14 degrees of surface tilt, which is the tilt a single-bellow cup of this size
+    is typically rated to follow (one bellow fold gives roughly 10-20 degrees of angle
+    compensation). h = r would reject tilts above ~11 degrees, h = 4r would accept ~23."""
+    num_vertices: int = 8
+    """Number n of perimeter vertices (the paper's Fig. 2 uses 8)."""
+    num_spring_samples: int = 3
+    """Extra points sampled along each perimeter spring between vertices, so that the rim is
+    checked to lie on the surface the whole way (catches edges, ridges and holes)."""
+    max_stretch: float = 0.10
+    """Largest allowed relative change in any spring's length (paper: 10 %, from ref. [26])."""
+    vacuum_force_n: float = 250.0
+    """Vacuum force V in newtons (paper)."""
+    kappa: float = 0.005
+    """Material limit kappa bounding the elastic restoring torques (paper)."""
+    torque_scaling: float = 1000.0
+    """Scale applied to the elastic torque limits (authors' code)."""
+
+    def __post_init__(self) -> None:
+        checks = {
+            "radius_m": self.radius_m > 0,
+            "height_m": self.height_m > 0,
+            "num_vertices": int(self.num_vertices) == self.num_vertices and self.num_vertices >= 4,
+            "num_spring_samples": self.num_spring_samples >= 0,
+            "max_stretch": 0 < self.max_stretch < 1,
+            "vacuum_force_n": self.vacuum_force_n >= 0,
+            "kappa": self.kappa >= 0,
+            "torque_scaling": self.torque_scaling > 0,
+        }
+        for name, ok in checks.items():
+            value = getattr(self, name)
+            if not (ok and np.isfinite(value)):
+                raise ConfigError(
+                    f"SuctionCup.{name}={value!r} is out of range "
+                    "(radius/height > 0, num_vertices integer >= 4, 0 < max_stretch < 1, "
+                    "forces and limits >= 0)"
+                )
+
+    @property
+    def diameter_m(self) -> float:
+        return 2.0 * self.radius_m
+
+    @property
+    def area_m2(self) -> float:
+        return float(np.pi * self.radius_m**2)
+
+    @property
+    def perimeter_rest_length_m(self) -> float:
+        """Rest length of a perimeter spring (chord between adjacent vertices)."""
+        return 2.0 * self.radius_m * float(np.sin(np.pi / self.num_vertices))
+
+    @property
+    def flexion_rest_length_m(self) -> float:
+        """Rest length of a flexion spring (chord from v_i to v_{i+2})."""
+        return 2.0 * self.radius_m * float(np.sin(2.0 * np.pi / self.num_vertices))
+
+    @property
+    def cone_rest_length_m(self) -> float:
+        """Rest length of a cone spring (v_i to the apex)."""
+        return float(np.hypot(self.radius_m, self.height_m))
+
+    def replace(self, **changes) -> SuctionCup:
+        """A copy with some fields changed; unknown names are an error."""
+        known = {f.name for f in fields(self)}
+        unknown = set(changes) - known
+        if unknown:
+            raise ConfigError(
+                f"SuctionCup has no field(s) {sorted(unknown)}; known: {sorted(known)}"
+            )
+        return replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> SuctionCup:
+        return cls().replace(**data)

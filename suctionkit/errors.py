@@ -1,0 +1,52 @@
+"""Exceptions raised by suctionkit. Each names the bad input, its value, and what is accepted."""
+
+from __future__ import annotations
+
+
+class SuctionKitError(Exception):
+    """Base class of every suctionkit error."""
+
+
+class MeshError(SuctionKitError, ValueError):
+    """A mesh file or array that cannot be used (empty, non-finite, degenerate, not closed)."""
+
+
+class DepthError(SuctionKitError, ValueError):
+    """A depth image that cannot be used (wrong shape, units, all missing)."""
+
+
+class CameraError(SuctionKitError, ValueError):
+    """Camera intrinsics or poses that are malformed."""
+
+
+class GraspError(SuctionKitError, ValueError):
+    """Grasp arrays with the wrong shape or dtype (degenerate rows are marked invalid instead)."""
+
+
+class ConfigError(SuctionKitError, ValueError):
+    """A configuration with an unknown key or a value out of range."""
+
+
+class MissingExtraError(SuctionKitError, ImportError):
+    """An optional dependency is missing; the message names the extra to install."""
+
+
+def require(module: str, extra: str):
+    """Import an optional heavy dependency or raise an ImportError naming the extra.
+
+    Parameters
+    ----------
+    module : str
+        Module name, e.g. ``"pybullet"``.
+    extra : str
+        The suctionkit extra that installs it, e.g. ``"sim"``.
+    """
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError as exc:  # pragma: no cover - exercised only without the extra
+        raise MissingExtraError(
+            f"{module!r} is needed for this feature; install it with "
+            f"`pip install 'suctionkit[{extra}]'`"
+        ) from exc
