@@ -1,0 +1,204 @@
+"""The inspector's pure drawing functions, on micro-scenes whose answers are known on paper."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from suctionkit.errors import GraspError
+from suctionkit.inspector import drawing
+
+
+@dataclass(frozen=True)
+class FakeSeal:
+    """The fields of a ``SealResult`` the drawing functions read."""
+
+    valid: np.ndarray
+    sealed: np.ndarray
+    max_stretch: np.ndarray
+    reason: np.ndarray
+    reason_names: tuple
+    perimeter: np.ndarray
+    rim: np.ndarray
+    apex: np.ndarray
+    perimeter_stretch: np.ndarray
+    flexion_stretch: np.ndarray
+    cone_stretch: np.ndarray
+
+
+def flat_cup(n=8, k=3, r=0.0075, h=0.015, z=0.0):
+    """An undeformed cup seated on the plane at height z: a regular n-gon, rim on the chords."""
+    phi = 2 * np.pi * np.arange(n) / n
+    vertices = np.stack([r * np.cos(phi), r * np.sin(phi), np.full(n, z)], axis=1)
+    t = np.arange(k + 1) / (k + 1)
+    nxt = np.roll(vertices, -1, axis=0)
+    rim = (vertices[:, None] * (1 - t)[None, :, None] + nxt[:, None] * t[None, :, None]).reshape(
+        -1, 3
+    )
+    apex = np.array([0.0, 0.0, z + h])
+    return vertices[None], rim[None], apex[None]
+
+
+def fake_seal(perimeter, rim, apex, stretch=0.0, sealed=True, reason=0):
+    n = perimeter.shape[1]
+    s = np.full((1, n), stretch)
+    return FakeSeal(
+        valid=np.array([True]),
+        sealed=np.array([sealed]),
+        max_stretch=np.array([abs(stretch)]),
+        reason=np.array([reason]),
+        reason_names=("sealed", "ray_missed", "stretch"),
+        perimeter=perimeter,
+        rim=rim,
+        apex=apex,
+        perimeter_stretch=s.copy(),
+        flexion_stretch=s.copy(),
+        cone_stretch=s.copy(),
+    )
+
+
+def test_quality_colors_run_from_red_through_amber_to_green():
+    c = drawing.compute_quality_colors([0.0, 0.5, 1.0, -3.0, 7.0, np.nan]).astype(int)
+    assert c.shape == (6, 3)
+    assert c[0, 0] > 200 and c[0, 1] < 50  # red
+    assert c[2, 1] > 150 and c[2, 0] < 50  # green
+    assert c[1, 0] > 200 and c[1, 1] > 150  # amber: red and green both high
+    np.testing.assert_array_equal(c[3], c[0])  # clipped below
+    np.testing.assert_array_equal(c[4], c[2])  # clipped above
+    np.testing.assert_array_equal(c[5], drawing.UNKNOWN_RGB)
+    # Green rises over the lower half, red falls over the upper half.
+    low = drawing.compute_quality_colors(np.linspace(0.0, 0.5, 11)).astype(int)
+    high = drawing.compute_quality_colors(np.linspace(0.5, 1.0, 11)).astype(int)
+    assert np.all(np.diff(low[:, 1]) > 0) and np.all(np.diff(high[:, 0]) < 0)
+
+
+def test_stretch_colors_are_green_within_the_limit_and_red_beyond_for_either_sign():
+    c = drawing.compute_stretch_colors([0.0, 0.099, -0.099, 0.101, -0.3, np.nan], 0.1)
+    c = c.astype(int)
+    assert np.all(c[:3, 1] > c[:3, 0])  # green dominates within the limit
+    np.testing.assert_array_equal(c[1], c[2])  # only the magnitude counts
+    np.testing.assert_array_equal(c[3], drawing.SPRING_OVER_RGB)
+    np.testing.assert_array_equal(c[4], drawing.SPRING_OVER_RGB)
+    np.testing.assert_array_equal(c[5], drawing.UNKNOWN_RGB)
+    assert drawing.compute_stretch_colors(np.zeros((2, 5)), 0.1).shape == (2, 5, 3)
+    with pytest.raises(GraspError, match="limit"):
+        drawing.compute_stretch_colors([0.0], 0.0)
+
+
+def test_grasp_arrows_end_at_the_contact_and_start_outside_along_minus_approach():
+    p = np.array([[0.0, 0.0, 0.05], [0.1, 0.0, 0.0]])
+    v = np.array([[0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])
+    arrows = drawing.compute_grasp_arrows(p, v, 0.04)
+    assert arrows.shape == (2, 2, 3)
+    np.testing.assert_allclose(arrows[:, 1], p)
+    np.testing.assert_allclose(arrows[0, 0], [0.0, 0.0, 0.09])
+    np.testing.assert_allclose(arrows[1, 0], [0.06, 0.0, 0.0])
+    assert drawing.compute_grasp_arrows(np.zeros((0, 3)), np.zeros((0, 3)), 0.04).shape == (
+        0,
+        2,
+        3,
+    )
+    with pytest.raises(GraspError, match="same shape"):
+        drawing.compute_grasp_arrows(p, v[:1], 0.04)
+
+
+def test_springs_of_an_undeformed_flat_cup_have_their_rest_lengths():
+    from suctionkit.cup import SuctionCup
+
+    cup = SuctionCup()
+    n, k = cup.num_vertices, cup.num_spring_samples
+    perimeter, rim, apex = flat_cup(n, k, cup.radius_m, cup.height_m)
+    springs = drawing.compute_seal_springs(fake_seal(perimeter, rim, apex))
+    m = n * (k + 1) + 2 * n
+    assert springs.points.shape == (1, m, 2, 3) and springs.stretch.shape == (1, m)
+    assert springs.kind.shape == (m,) and springs.spring.shape == (m,)
+    lengths = np.linalg.norm(springs.points[0, :, 1] - springs.points[0, :, 0], axis=1)
+    perim = springs.kind == 0
+    # Each perimeter spring is drawn in k + 1 pieces that add up to the chord.
+    per_spring = np.bincount(springs.spring[perim], weights=lengths[perim], minlength=n)
+    np.testing.assert_allclose(per_spring, cup.perimeter_rest_length_m, rtol=1e-12)
+    np.testing.assert_allclose(lengths[springs.kind == 1], cup.flexion_rest_length_m, rtol=1e-12)
+    np.testing.assert_allclose(lengths[springs.kind == 2], cup.cone_rest_length_m, rtol=1e-12)
+    # The rim is closed: the last piece ends at v_0, and cone springs all end at the apex.
+    np.testing.assert_allclose(springs.points[0, perim][-1, 1], perimeter[0, 0])
+    np.testing.assert_allclose(springs.points[0, springs.kind == 2, 1], np.repeat(apex, n, 0))
+    # Flexion spring i runs from v_i to v_{i+2}.
+    flex = springs.points[0, springs.kind == 1]
+    np.testing.assert_allclose(flex[:, 1], np.roll(perimeter[0], -2, axis=0))
+
+
+def test_each_segment_carries_the_stretch_of_its_own_spring():
+    perimeter, rim, apex = flat_cup(n=6, k=2)
+    seal = fake_seal(perimeter, rim, apex)
+    seal.perimeter_stretch[0, 4] = 0.2
+    seal.flexion_stretch[0, 1] = -0.15
+    seal.cone_stretch[0, 5] = 0.05
+    springs = drawing.compute_seal_springs(seal, index=0)
+    hot = springs.stretch[0] != 0
+    assert hot.sum() == 3 + 1 + 1  # a perimeter spring is 3 pieces
+    assert set(zip(springs.kind[hot].tolist(), springs.spring[hot].tolist())) == {
+        (0, 4),
+        (1, 1),
+        (2, 5),
+    }
+    # The hot perimeter pieces start at v_4 and end at v_5.
+    pieces = springs.points[0, hot & (springs.kind == 0)]
+    np.testing.assert_allclose(pieces[0, 0], perimeter[0, 4])
+    np.testing.assert_allclose(pieces[-1, 1], perimeter[0, 5])
+
+
+def test_spring_segments_reject_mismatched_shapes():
+    perimeter, rim, apex = flat_cup(n=8, k=3)
+    s = np.zeros((1, 8))
+    with pytest.raises(GraspError, match="rim"):
+        drawing.compute_spring_segments(rim[:, :-1], perimeter, apex, s, s, s)
+    with pytest.raises(GraspError, match="cone_stretch"):
+        drawing.compute_spring_segments(rim, perimeter, apex, s, s, s[:, :7])
+    with pytest.raises(GraspError, match="apex"):
+        drawing.compute_spring_segments(rim, perimeter, apex[0], s, s, s)
+
+
+def test_quality_order_is_best_first_with_nan_last_and_stable_ties():
+    order = drawing.compute_quality_order([0.2, np.nan, 0.9, 0.2, 1.0])
+    assert order.tolist() == [4, 2, 0, 3, 1]
+    assert drawing.compute_quality_order([]).tolist() == []
+
+
+def test_nearest_point_to_a_click_ray():
+    points = np.array([[0.0, 0.0, 0.0], [0.05, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    # A ray straight down through x = 0.04 passes closest to the second point.
+    assert drawing.compute_nearest_to_ray(points, [0.04, 0, 2], [0, 0, -3]) == 1
+    # Points behind the origin count by their distance to the origin: the ray from (0, 0, 0.5)
+    # going up hits point 2 and has point 0 behind it.
+    assert drawing.compute_nearest_to_ray(points, [0.0, 0.0, 0.5], [0, 0, 1]) == 2
+    assert drawing.compute_nearest_to_ray(np.zeros((0, 3)), [0, 0, 0], [0, 0, 1]) == -1
+    assert drawing.compute_nearest_to_ray(points, [0, 0, 0], [0, 0, 0]) == -1
+
+
+def test_colorized_depth_is_black_where_missing_and_brighter_when_farther():
+    depth = np.array([[0.5, 0.6, 0.7], [0.0, np.nan, 0.55]], dtype=np.float32)
+    image = drawing.colorize_depth(depth)
+    assert image.shape == (2, 3, 3) and image.dtype == np.uint8
+    np.testing.assert_array_equal(image[1, :2], 0)
+    luminance = image.astype(float) @ [0.299, 0.587, 0.114]
+    assert luminance[0, 0] < luminance[0, 1] < luminance[0, 2]
+    assert np.all(drawing.colorize_depth(np.zeros((4, 4))) == 0)
+    with pytest.raises(GraspError, match="depth_m"):
+        drawing.colorize_depth(np.zeros(5))
+
+
+def test_seal_report_names_the_verdict_reason_and_springs_over_the_limit():
+    perimeter, rim, apex = flat_cup()
+    good = drawing.format_seal_report(fake_seal(perimeter, rim, apex, 0.03), 0, 0.1)
+    assert "**Seals**" in good and "`sealed`" in good
+    assert "3.0 % vs limit 10.0 % (within)" in good
+    bad_seal = fake_seal(perimeter, rim, apex, 0.0, sealed=False, reason=2)
+    bad_seal.cone_stretch[0, :3] = 0.25
+    bad_seal.max_stretch[0] = 0.25
+    bad = drawing.format_seal_report(bad_seal, 0, 0.1)
+    assert "**No seal**" in bad and "`stretch`" in bad
+    assert "25.0 % vs limit 10.0 % (over)" in bad
+    assert "| cone | 25.0 % | 3 of 8 |" in bad
+    assert "| perimeter | 0.0 % | 0 of 8 |" in bad
