@@ -1,0 +1,164 @@
+"""The paper's two known-model protocols (Sec. VII-C, Appendix I-B and I-D).
+
+Both present an object in a KNOWN stable pose (one of its ``num_stable_poses`` most probable
+ones, at a random planar position and rotation on the table) and use grasps precomputed on the
+mesh: ``num_mesh_grasps`` samples of ``suctionkit.contact.sample_surface_grasps`` drawn once per
+object (the same set for every pose and both protocols). A grasp is *reachable* in a pose when
+its world approach is within ``reachable_angle_deg`` of straight down and its contact point lies
+above the table.
+
+``known-best`` (Table II, Fig. 6)
+    Each model planner scores every reachable grasp (``Planner.score`` with the model, its pose and
+    a rendered image); the best one is executed in the judge ``trials`` times per pose. Its
+    predicted quality is the top score; ``planning_time_s`` is the time to score the set.
+``known-random`` (Table IV, Fig. 8)
+    ``trials`` grasps per pose are drawn uniformly from the reachable set (without replacement
+    while the set is large enough); each is executed ONCE and every planner's score of that grasp
+    is its prediction, so all metrics are judged on the same outcomes. ``planning_time_s`` is the
+    scoring time per grasp.
+
+Trial ``j`` of stable pose ``k`` has the trial index ``k * trials + j``. An object with fewer than
+``num_stable_poses`` stable poses repeats them (pose ``k`` is ``stable_poses[k % K]``); a pose with
+no reachable grasp records ``no_grasp`` trials.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from functools import lru_cache
+
+import numpy as np
+
+from evaluation.config import EvaluationConfig
+from evaluation.runner import (
+    STREAM_CAMERA,
+    STREAM_MESH_GRASPS,
+    STREAM_NOISE,
+    STREAM_PICK,
+    STREAM_POSE,
+    TrialUnit,
+    derive_rng,
+    format_error,
+    judge_grasp,
+    make_record,
+)
+from suctionkit.constants import TOL
+from suctionkit.geometry import make_transform
+from suctionkit.grasp import SuctionGrasps
+
+log = logging.getLogger(__name__)
+
+PLANAR_RANGE_M = 0.1
+"""Planar position of the object on the table: U([-0.1, 0.1]^2) (paper Appendix V)."""
+
+
+def sample_stable_pose(obj, index: int, rng: np.random.Generator) -> np.ndarray:
+    """``T_world_object`` (4, 4) resting ``obj`` in stable pose ``index % K`` at a random planar
+    position in ``U([-0.1, 0.1]^2)`` and rotation about z in ``U[0, 2 pi)``."""
+    poses = np.asarray(obj.stable_poses, dtype=np.float64)
+    T_stable = poses[int(index) % len(poses)]
+    x, y = rng.uniform(-PLANAR_RANGE_M, PLANAR_RANGE_M, 2)
+    theta = rng.uniform(0.0, 2.0 * np.pi)
+    c, s = np.cos(theta), np.sin(theta)
+    planar = make_transform(np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]), [x, y, 0.0])
+    return planar @ T_stable
+
+
+def compute_reachable(grasps_world: SuctionGrasps, max_angle_deg: float) -> np.ndarray:
+    """(N,) bool: valid grasps approaching within ``max_angle_deg`` of straight down (-z) whose
+    contact point is above the table (z > ``TOL.surface_distance_m``)."""
+    down = -grasps_world.approaches[:, 2]
+    return (
+        grasps_world.valid
+        & (down >= np.cos(np.deg2rad(max_angle_deg)) - 1e-12)
+        & (grasps_world.points[:, 2] > TOL.surface_distance_m)
+    )
+
+
+@lru_cache(maxsize=32)
+def _mesh_grasps_cached(backend, set_name, name, n, seed):
+    obj = backend.load_object(set_name, name)
+    return backend.sample_mesh_grasps(obj, n, derive_rng(seed, name, 0, STREAM_MESH_GRASPS))
+
+
+def _mesh_grasps(backend, config: EvaluationConfig, unit: TrialUnit) -> SuctionGrasps:
+    """The object's precomputed grasps (object frame), sampled once per object."""
+    try:
+        return _mesh_grasps_cached(
+            backend, unit.object_set, unit.object_name, config.num_mesh_grasps, config.seed
+        )
+    except TypeError:  # an unhashable backend: no caching
+        obj = backend.load_object(unit.object_set, unit.object_name)
+        rng = derive_rng(config.seed, unit.object_name, 0, STREAM_MESH_GRASPS)
+        return backend.sample_mesh_grasps(obj, config.num_mesh_grasps, rng)
+
+
+def run_known_unit(backend, config: EvaluationConfig, unit: TrialUnit, emit) -> None:
+    """Run the missing trials of one (object, stable pose) of a known-model protocol."""
+    seed, name, pose = config.seed, unit.object_name, unit.index
+    T_world_object = T_world_camera = None
+    try:
+        obj = backend.load_object(unit.object_set, name)
+        grasps_object = _mesh_grasps(backend, config, unit)
+        T_world_object = sample_stable_pose(obj, pose, derive_rng(seed, name, pose, STREAM_POSE))
+        depth, T_world_camera = backend.render(
+            obj,
+            T_world_object,
+            derive_rng(seed, name, pose, STREAM_POSE, STREAM_CAMERA),
+            derive_rng(seed, name, pose, STREAM_POSE, STREAM_NOISE),
+        )
+        world = grasps_object.transformed(T_world_object, "world")
+        candidates = world[compute_reachable(world, config.reachable_angle_deg)]
+    except Exception as exc:
+        log.warning("%s pose %d: setup failed: %s", name, pose, format_error(exc))
+        for planner_name, t in unit.todo:
+            emit(
+                make_record(
+                    unit, planner_name, t, seed, T_world_object, T_world_camera, None, None,
+                    {"success": False, "reason": "error", "phase": "setup"}, None,
+                    format_error(exc),
+                )
+            )  # fmt: skip
+        return
+    if len(candidates) == 0:
+        log.warning("%s pose %d: no reachable grasp among %d", name, pose, len(grasps_object))
+
+    picks = None
+    if unit.protocol == "known-random" and len(candidates):
+        rng = derive_rng(seed, name, pose, STREAM_PICK)
+        picks = rng.choice(len(candidates), config.trials, replace=config.trials > len(candidates))
+    outcomes: dict = {}  # identical (trial, grasp) executions are judged once
+    for planner_name in dict.fromkeys(p for p, _ in unit.todo):
+        trials = [t for p, t in unit.todo if p == planner_name]
+        error, elapsed = None, None
+        qualities = np.zeros(0)
+        try:
+            planner = backend.create_planner(
+                planner_name, config.planner_params.get(planner_name, {})
+            )
+            obs = backend.observation(depth, obj, T_world_object, planner)
+            scored = candidates if picks is None else candidates[picks]
+            start = time.perf_counter()
+            qualities = planner.score(obs, scored) if len(scored) else np.zeros(0)
+            elapsed = time.perf_counter() - start
+            if picks is not None and len(picks):
+                elapsed /= len(picks)
+        except Exception as exc:
+            error = format_error(exc)
+            log.warning("planner %s failed on %s pose %d: %s", planner_name, name, pose, error)
+        for t in trials:
+            grasp = quality = None
+            if error is None and len(candidates):
+                if picks is None:  # known-best: the top-scored grasp (first of equals)
+                    best = int(np.argmax(qualities))
+                    grasp, quality = candidates[best], qualities[best]
+                else:
+                    j = t - pose * config.trials
+                    grasp, quality = candidates[int(picks[j])], qualities[j]
+            emit(
+                judge_grasp(
+                    backend, config, unit, obj, planner_name, t, T_world_object,
+                    T_world_camera, grasp, quality, elapsed, error, outcomes,
+                )
+            )  # fmt: skip

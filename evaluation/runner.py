@@ -1,0 +1,665 @@
+"""Seeded, resumable trial runner: object sets x planners x trials (paper Sec. VII, Appendix I).
+
+A run lives in one folder::
+
+    <out>/config.json     the EvaluationConfig; a resume into a folder with another one is refused
+    <out>/trials.jsonl    one JSON record per finished trial, flushed and fsync'ed per line
+
+Every trial's randomness comes from :func:`derive_rng` over ``(seed, object name, trial index,
+stream)``, never from the order trials run in, so a run is reproducible with any number of
+workers, and every planner sees the SAME resting pose, camera pose and noisy depth image (and the
+judge draws the same physical randomness) for a given object and trial: the scene is settled and
+rendered once per (object, trial) and shared by the planners.
+
+A resumed run reads the existing records (dropping a truncated last line, which an interrupted
+write can leave), and runs only the missing ``(protocol, object set, object, planner, trial)`` keys.
+
+Protocols (see :data:`evaluation.config.PROTOCOLS`):
+
+``novel``
+    settle the object in a random resting pose, render a noisy depth image from a random camera,
+    ``planner.plan`` one grasp, execute it in the judge (paper Table III, Fig. 7).
+``known-best``, ``known-random``
+    see :mod:`evaluation.protocols` (paper Tables II and IV, Figs. 6 and 8).
+
+Record fields: ``protocol, object_set, object, class, planner, trial, seed, T_world_object,
+T_world_camera, grasp ({"point", "approach"} in the world frame, or None), quality (None without
+a quality), success, reason, phase, planning_time_s, outcome (the judge's full dict), error``.
+``reason`` is the judge's reason, or ``"no_grasp"`` (the planner returned nothing; not executed),
+``"planner_error"`` (the planner raised; a failure of that planner) or ``"error"`` (setting up or
+judging the trial raised; kept out of the metrics and listed in the report).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import sys
+import time
+import zlib
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from evaluation.config import EvaluationConfig
+from suctionkit.errors import ConfigError, SuctionKitError
+from suctionkit.grasp import SuctionGrasps
+
+log = logging.getLogger(__name__)
+
+CONFIG_FILE = "config.json"
+TRIALS_FILE = "trials.jsonl"
+
+# Random streams of one (object, trial): independent, so that a change in how much randomness one
+# step consumes never shifts another step.
+STREAM_SETTLE, STREAM_CAMERA, STREAM_NOISE, STREAM_PLAN, STREAM_JUDGE = 0, 1, 2, 3, 4
+STREAM_MESH_GRASPS, STREAM_POSE, STREAM_PICK = 5, 6, 7
+
+KEY_FIELDS = ("protocol", "object_set", "object", "planner", "trial")
+
+
+class RunError(SuctionKitError, RuntimeError):
+    """A run that cannot start or continue (folder holds another run, a worker died)."""
+
+
+class ResumeError(ConfigError):
+    """Resuming into a folder whose saved config differs from the requested one."""
+
+
+# ----------------------------------------------------------------------------- randomness
+def compute_stable_hash(text: str) -> int:
+    """A 32-bit hash of ``text`` that is the same in every process (unlike ``hash``)."""
+    return zlib.crc32(text.encode("utf-8"))
+
+
+def derive_rng(seed: int, object_name: str, trial: int, *stream: int) -> np.random.Generator:
+    """The generator of one random stream of one (object, trial).
+
+    ``numpy.random.SeedSequence(seed, spawn_key=(crc32(object_name), trial, *stream))``: the same
+    arguments give the same stream in any process and any run order.
+
+    Examples
+    --------
+    >>> a = derive_rng(0, "mug", 3, STREAM_CAMERA).random()
+    >>> b = derive_rng(0, "mug", 3, STREAM_CAMERA).random()
+    >>> a == b
+    True
+    """
+    key = (compute_stable_hash(object_name), int(trial), *(int(s) for s in stream))
+    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=key))
+
+
+# ----------------------------------------------------------------------------- JSONL records
+def record_key(record: dict) -> tuple:
+    """``(protocol, object_set, object, planner, trial)`` of a record."""
+    return tuple(record[k] for k in KEY_FIELDS)
+
+
+def load_trial_records(path: str | Path, repair: bool = False) -> list[dict]:
+    """Read ``trials.jsonl``, skipping a truncated last line.
+
+    Parameters
+    ----------
+    path : str or Path
+        A missing file reads as no records.
+    repair : bool
+        Cut a truncated last line off the file, so that appending continues on a clean line.
+
+    Raises
+    ------
+    RunError
+        A line other than the last one is not valid JSON (the file was edited or corrupted).
+    """
+    path = Path(path)
+    if not path.exists():
+        return []
+    data = path.read_bytes()
+    lines = data.split(b"\n")
+    # A complete file ends with "\n", so the last element is b"". Anything else is a partial write.
+    tail = lines.pop()
+    records: list[dict] = []
+    good_bytes = 0
+    for i, line in enumerate(lines):
+        try:
+            rec = json.loads(line)
+            if not isinstance(rec, dict):
+                raise ValueError("not an object")
+            record_key(rec)
+        except (ValueError, KeyError) as exc:
+            if i == len(lines) - 1 and not tail:
+                tail = line  # a complete but unreadable last line: treat as truncated
+                break
+            raise RunError(
+                f"{str(path)!r} line {i + 1} is not a trial record ({exc}); only a truncated "
+                "last line can be repaired"
+            ) from exc
+        records.append(rec)
+        good_bytes += len(line) + 1
+    if tail:
+        log.warning(
+            "%s: dropping a truncated last line (%d bytes); that trial runs again",
+            path,
+            len(tail),
+        )
+        if repair:
+            with open(path, "r+b") as f:
+                f.truncate(good_bytes)
+                f.flush()
+                os.fsync(f.fileno())
+    return records
+
+
+class TrialWriter:
+    """Appends records to ``trials.jsonl``, one line each, flushed and fsync'ed per line."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self._file = open(self.path, "a", encoding="utf-8")  # noqa: SIM115 - closed in close()
+
+    def write(self, record: dict) -> None:
+        line = json.dumps(record, allow_nan=False, separators=(",", ":"))
+        self._file.write(line + "\n")
+        self._file.flush()
+        os.fsync(self._file.fileno())
+
+    def close(self) -> None:
+        self._file.close()
+
+    def __enter__(self) -> TrialWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _float_or_none(value) -> float | None:
+    if value is None:
+        return None
+    value = float(value)
+    return value if np.isfinite(value) else None
+
+
+def _jsonable(value):
+    """Outcome dicts from the judge may hold numpy values: make them plain JSON."""
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return _float_or_none(value)
+    return value
+
+
+def make_record(
+    unit: TrialUnit,
+    planner: str,
+    trial: int,
+    seed: int,
+    T_world_object,
+    T_world_camera,
+    grasp_world: SuctionGrasps | None,
+    quality,
+    outcome: dict,
+    planning_time_s: float | None,
+    error: str | None = None,
+) -> dict:
+    """One JSON-ready trial record (see the module docstring for the fields)."""
+    grasp = None
+    if grasp_world is not None and len(grasp_world):
+        grasp = {
+            "point": grasp_world.points[0].tolist(),
+            "approach": grasp_world.approaches[0].tolist(),
+        }
+    return {
+        "protocol": unit.protocol,
+        "object_set": unit.object_set,
+        "object": unit.object_name,
+        "class": unit.object_class,
+        "planner": planner,
+        "trial": int(trial),
+        "seed": int(seed),
+        "T_world_object": None if T_world_object is None else np.asarray(T_world_object).tolist(),
+        "T_world_camera": None if T_world_camera is None else np.asarray(T_world_camera).tolist(),
+        "grasp": grasp,
+        "quality": _float_or_none(quality),
+        "success": bool(outcome.get("success", False)),
+        "reason": str(outcome.get("reason", "")),
+        "phase": outcome.get("phase"),
+        "planning_time_s": _float_or_none(planning_time_s),
+        "outcome": _jsonable(outcome),
+        "error": error,
+    }
+
+
+# ----------------------------------------------------------------------------- services
+def format_error(exc: BaseException) -> str:
+    return f"{type(exc).__name__}: {exc}"
+
+
+NO_GRASP_OUTCOME = {"success": False, "reason": "no_grasp", "phase": None}
+
+
+@lru_cache(maxsize=8)
+def _object_set(name: str):
+    from evaluation.objectsets import load_object_set
+
+    return load_object_set(name)
+
+
+@lru_cache(maxsize=256)
+def _load_object(set_name: str, object_name: str):
+    return _object_set(set_name).load(object_name)
+
+
+_PLANNERS: dict[str, object] = {}
+
+
+@dataclass(frozen=True)
+class SimulationBackend:
+    """What a trial needs from the rest of suctionkit: object sets, the pybullet judge, the
+    renderer and noise model, the planner registry and the mesh grasp sampler.
+
+    The runner only talks to this object, so tests can pass a fast fake with the same methods.
+    It is picklable (workers rebuild their caches on first use).
+
+    Attributes
+    ----------
+    judge : dict
+        Overrides of ``evaluation.sim.JudgeConfig`` fields.
+    intrinsics : str
+        Camera preset (a ``CameraIntrinsics`` class method); the paper's camera is a Primesense.
+    """
+
+    judge: tuple = ()
+    intrinsics: str = "primesense"
+
+    # -- objects
+    def list_objects(self, object_set: str) -> list[tuple[str, str]]:
+        """``[(object name, object class)]`` of a set, in the set's order."""
+        oset = _object_set(object_set)
+        out = []
+        for spec in oset.specs:
+            name = getattr(spec, "name", spec)
+            cls = getattr(spec, "object_class", None) or getattr(spec, "category", None)
+            out.append((str(name), str(cls or object_set)))
+        return out
+
+    def load_object(self, object_set: str, object_name: str):
+        return _load_object(object_set, object_name)
+
+    # -- scene
+    def _judge_config(self):
+        from evaluation.sim import JudgeConfig
+
+        return JudgeConfig(**dict(self.judge)) if self.judge else None
+
+    def settle(self, obj, rng: np.random.Generator) -> np.ndarray:
+        from evaluation.sim import settle_object
+
+        return np.asarray(settle_object(obj, rng, config=self._judge_config()), dtype=np.float64)
+
+    def render(self, obj, T_world_object, camera_rng, noise_rng):
+        """A noisy depth image of the object on the table and the camera pose.
+
+        The observed image keeps the renderer's object mask (the paper segments the isolated
+        object by workspace bounds) but drops its true-mesh normals, which a real sensor lacks.
+        """
+        from suctionkit.camera import CameraIntrinsics, sample_camera_poses
+        from suctionkit.image import DepthImage
+        from suctionkit.noise import apply_depth_noise
+        from suctionkit.render import render_depth
+        from suctionkit.scene import create_scene
+
+        intrinsics = getattr(CameraIntrinsics, self.intrinsics)()
+        T_world_camera = sample_camera_poses(1, camera_rng)[0]
+        clean = render_depth(create_scene(obj, T_world_object), intrinsics, T_world_camera)
+        noisy = apply_depth_noise(clean, noise_rng)
+        depth = DepthImage(
+            noisy.depth_m, intrinsics, T_world_camera, mask=getattr(clean, "mask", None)
+        )
+        return depth, T_world_camera
+
+    def observation(self, depth, obj, T_world_object, planner):
+        """The planner's view: the image, plus the model and its pose for known-model planners."""
+        from planners.base import Observation
+
+        if getattr(planner, "requires_model", False):
+            return Observation(depth, object_model=obj, T_world_object=T_world_object)
+        return Observation(depth)
+
+    # -- planners
+    def create_planner(self, name: str, params: dict):
+        key = json.dumps([name, params], sort_keys=True, default=str)
+        if key not in _PLANNERS:
+            import planners
+
+            _PLANNERS[key] = planners.create(name, **params)
+        return _PLANNERS[key]
+
+    # -- judge
+    def execute(self, obj, T_world_object, grasp_world: SuctionGrasps, rng) -> dict:
+        from evaluation.sim import run_trial
+
+        outcome = run_trial(obj, T_world_object, grasp_world, config=self._judge_config(), rng=rng)
+        return outcome.to_dict()
+
+    # -- known-model protocols
+    def sample_mesh_grasps(self, obj, n: int, rng: np.random.Generator) -> SuctionGrasps:
+        from suctionkit.contact import sample_surface_grasps
+
+        return sample_surface_grasps(obj, n, rng)
+
+
+# ----------------------------------------------------------------------------- units of work
+@dataclass(frozen=True)
+class TrialUnit:
+    """Trials that share one scene: one object and one trial (novel) or one stable pose
+    (known-model protocols), with the keys still to run.
+
+    Attributes
+    ----------
+    protocol, object_set, object_name, object_class : str
+    index : int
+        Novel: the trial index. Known-model protocols: the stable pose index.
+    todo : tuple of (planner, trial)
+        The missing keys of this unit.
+    """
+
+    protocol: str
+    object_set: str
+    object_name: str
+    object_class: str
+    index: int
+    todo: tuple[tuple[str, int], ...]
+
+
+def plan_units(
+    config: EvaluationConfig, objects: dict[str, list[tuple[str, str]]], done: set
+) -> list[TrialUnit]:
+    """Every unit with at least one missing key, in a deterministic order.
+
+    Parameters
+    ----------
+    objects : dict
+        ``{object set: [(object name, class)]}`` (already cut to ``max_objects``).
+    done : set of tuple
+        Keys (:func:`record_key`) already recorded.
+    """
+    units = []
+    for protocol in config.protocols:
+        if protocol == "novel":
+            planner_names, groups, per_group = config.planners, config.trials, 1
+        else:
+            planner_names = config.model_planners
+            groups, per_group = config.num_stable_poses, config.trials
+        for set_name, members in objects.items():
+            for name, cls in members:
+                for g in range(groups):
+                    trials = range(g * per_group, (g + 1) * per_group)
+                    todo = tuple(
+                        (p, t)
+                        for t in trials
+                        for p in planner_names
+                        if (protocol, set_name, name, p, t) not in done
+                    )
+                    if todo:
+                        units.append(TrialUnit(protocol, set_name, name, cls, g, todo))
+    return units
+
+
+def run_novel_unit(backend, config: EvaluationConfig, unit: TrialUnit, emit) -> None:
+    """Run the novel-object trials of one (object, trial): one scene, every missing planner."""
+    seed, name, trial = config.seed, unit.object_name, unit.index
+    T_world_object = T_world_camera = None
+    try:
+        obj = backend.load_object(unit.object_set, name)
+        T_world_object = backend.settle(obj, derive_rng(seed, name, trial, STREAM_SETTLE))
+        depth, T_world_camera = backend.render(
+            obj,
+            T_world_object,
+            derive_rng(seed, name, trial, STREAM_CAMERA),
+            derive_rng(seed, name, trial, STREAM_NOISE),
+        )
+    except Exception as exc:
+        log.warning("%s trial %d: scene setup failed: %s", name, trial, format_error(exc))
+        for planner_name, t in unit.todo:
+            emit(
+                make_record(
+                    unit, planner_name, t, seed, T_world_object, T_world_camera, None, None,
+                    {"success": False, "reason": "error", "phase": "setup"}, None,
+                    format_error(exc),
+                )
+            )  # fmt: skip
+        return
+    for planner_name, t in unit.todo:
+        grasp, quality, elapsed, error = None, None, None, None
+        try:
+            planner = backend.create_planner(
+                planner_name, config.planner_params.get(planner_name, {})
+            )
+            obs = backend.observation(depth, obj, T_world_object, planner)
+            plan_rng = derive_rng(seed, name, t, STREAM_PLAN, compute_stable_hash(planner_name))
+            start = time.perf_counter()
+            plan = planner.plan(obs, plan_rng)
+            elapsed = time.perf_counter() - start
+            grasp = plan.grasp
+            if grasp.frame != "world":
+                grasp = obs.to_frame(grasp, "world")
+            quality = plan.quality
+        except Exception as exc:
+            error = format_error(exc)
+            log.warning("planner %s failed on %s trial %d: %s", planner_name, name, t, error)
+        emit(
+            judge_grasp(
+                backend, config, unit, obj, planner_name, t, T_world_object, T_world_camera,
+                grasp, quality, elapsed, error,
+            )
+        )  # fmt: skip
+
+
+def judge_grasp(
+    backend, config, unit, obj, planner_name, trial, T_world_object, T_world_camera,
+    grasp, quality, elapsed, planner_error=None, outcome_cache=None,
+) -> dict:  # fmt: skip
+    """Judge one planned grasp and build its record; ``outcome_cache`` shares identical runs."""
+    seed, name = config.seed, unit.object_name
+    if planner_error is not None:
+        outcome = {"success": False, "reason": "planner_error", "phase": "plan"}
+        return make_record(
+            unit, planner_name, trial, seed, T_world_object, T_world_camera, None, None,
+            outcome, elapsed, planner_error,
+        )  # fmt: skip
+    if grasp is None or len(grasp) == 0:
+        return make_record(
+            unit, planner_name, trial, seed, T_world_object, T_world_camera, grasp, None,
+            NO_GRASP_OUTCOME, elapsed,
+        )  # fmt: skip
+    cache_key = (trial, grasp.points.tobytes(), grasp.approaches.tobytes())
+    error = None
+    if outcome_cache is not None and cache_key in outcome_cache:
+        outcome = outcome_cache[cache_key]
+    else:
+        try:
+            outcome = backend.execute(
+                obj, T_world_object, grasp[:1], derive_rng(seed, name, trial, STREAM_JUDGE)
+            )
+        except Exception as exc:
+            error = format_error(exc)
+            log.warning("judge failed on %s trial %d: %s", name, trial, error)
+            outcome = {"success": False, "reason": "error", "phase": "judge"}
+        if outcome_cache is not None and error is None:
+            outcome_cache[cache_key] = outcome
+    return make_record(
+        unit, planner_name, trial, seed, T_world_object, T_world_camera, grasp, quality,
+        outcome, elapsed, error,
+    )  # fmt: skip
+
+
+def run_unit(backend, config: EvaluationConfig, unit: TrialUnit, emit: Callable) -> None:
+    """Run one unit, calling ``emit(record)`` as each trial finishes."""
+    if unit.protocol == "novel":
+        run_novel_unit(backend, config, unit, emit)
+    else:
+        from evaluation.protocols import run_known_unit
+
+        run_known_unit(backend, config, unit, emit)
+
+
+def _run_unit_collect(backend, config_dict: dict, unit: TrialUnit) -> list[dict]:
+    """Process-pool entry point (top level, so spawn can import it)."""
+    records: list[dict] = []
+    run_unit(backend, EvaluationConfig.from_dict(config_dict), unit, records.append)
+    return records
+
+
+# ----------------------------------------------------------------------------- the run
+def prepare_run_dir(out_dir: str | Path, config: EvaluationConfig, resume: bool) -> list[dict]:
+    """Create or reopen a run folder; return the records already there.
+
+    Raises
+    ------
+    ResumeError
+        ``resume`` and the saved config differs (the message names the differing keys).
+    RunError
+        Not ``resume`` and the folder already holds trials.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    config_path, trials_path = out / CONFIG_FILE, out / TRIALS_FILE
+    if config_path.exists():
+        saved = EvaluationConfig.load_json(config_path)
+        if not resume and trials_path.exists() and trials_path.stat().st_size > 0:
+            raise RunError(
+                f"{str(out)!r} already holds a run ({trials_path.name}); pass resume=True "
+                "(--resume) to continue it, or choose another output folder"
+            )
+        if resume:
+            diff = saved.differing_keys(config)
+            if diff:
+                a, b = saved.to_dict(), config.to_dict()
+                detail = "; ".join(f"{k}: saved {a[k]!r}, requested {b[k]!r}" for k in diff)
+                raise ResumeError(
+                    f"cannot resume into {str(out)!r}: its config differs in {diff} ({detail}). "
+                    "Resume with the same options, or choose another output folder"
+                )
+    elif resume and trials_path.exists():
+        raise ResumeError(f"cannot resume into {str(out)!r}: it has trials but no {CONFIG_FILE}")
+    if not config_path.exists() or not resume:
+        tmp = config_path.with_suffix(".json.tmp")
+        config.save_json(tmp)
+        os.replace(tmp, config_path)
+    records = load_trial_records(trials_path, repair=True) if resume else []
+    seen: set = set()
+    unique = []
+    for rec in records:
+        key = record_key(rec)
+        if key in seen:
+            log.warning("duplicate trial record %s ignored", key)
+            continue
+        seen.add(key)
+        unique.append(rec)
+    return unique
+
+
+def list_objects(backend, config: EvaluationConfig) -> dict[str, list[tuple[str, str]]]:
+    """``{set: [(object, class)]}``, cut to ``config.max_objects`` per set."""
+    out = {}
+    for set_name in config.object_sets:
+        members = list(backend.list_objects(set_name))
+        out[set_name] = members[: config.max_objects] if config.max_objects else members
+    return out
+
+
+def run_evaluation(
+    config: EvaluationConfig,
+    out_dir: str | Path,
+    backend=None,
+    workers: int = 1,
+    resume: bool = False,
+    progress: bool = False,
+) -> list[dict]:
+    """Run (or resume) every trial of ``config``, appending records to ``<out>/trials.jsonl``.
+
+    Parameters
+    ----------
+    config : EvaluationConfig
+        With ``planners`` / ``model_planners`` resolved to explicit names.
+    out_dir : str or Path
+    backend : SimulationBackend or compatible, optional
+        Defaults to ``SimulationBackend(judge=config.judge)``.
+    workers : int
+        1 runs in this process; more uses a spawn ``ProcessPoolExecutor`` of that many processes.
+    resume : bool
+        Continue a run in ``out_dir`` (its config must match), running only missing trials.
+    progress : bool
+        Show a tqdm progress bar on stderr.
+
+    Returns
+    -------
+    list of dict
+        Every record of the run (the earlier ones first), one per key.
+    """
+    if not isinstance(workers, int) or workers < 1:
+        raise ConfigError(f"workers={workers!r} must be an integer >= 1")
+    if backend is None:
+        backend = SimulationBackend(judge=tuple(sorted(config.judge.items())))
+    records = prepare_run_dir(out_dir, config, resume)
+    done = {record_key(r) for r in records}
+    units = plan_units(config, list_objects(backend, config), done)
+    total = sum(len(u.todo) for u in units)
+    log.info("%d trials to run in %d units (%d already recorded)", total, len(units), len(records))
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, file=sys.stderr, disable=not progress, unit="trial", desc="trials")
+    with TrialWriter(Path(out_dir) / TRIALS_FILE) as writer:
+
+        def emit(record: dict) -> None:
+            key = record_key(record)
+            if key in done:  # cannot happen for a correct unit; never write a key twice
+                log.warning("trial %s produced twice; keeping the first", key)
+                return
+            writer.write(record)
+            done.add(key)
+            records.append(record)
+            bar.set_postfix_str(f"{record['planner']} {record['object']}", refresh=False)
+            bar.update(1)
+
+        try:
+            if workers == 1 or len(units) <= 1:
+                for unit in units:
+                    run_unit(backend, config, unit, emit)
+            else:
+                _run_pool(backend, config, units, workers, emit)
+        finally:
+            bar.close()
+    return records
+
+
+def _run_pool(backend, config, units: Iterable[TrialUnit], workers: int, emit) -> None:
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures.process import BrokenProcessPool
+
+    config_dict = config.to_dict()
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+    try:
+        futures = [pool.submit(_run_unit_collect, backend, config_dict, u) for u in units]
+        for future in as_completed(futures):
+            for record in future.result():
+                emit(record)
+    except BrokenProcessPool as exc:
+        raise RunError(
+            "a worker process died; the finished trials are saved, resume the run to finish it"
+        ) from exc
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)

@@ -1,0 +1,315 @@
+"""The trial runner with a fake planner and a fake, fast judge: reproducible, shared scenes,
+exactly-once trials across interruptions, truncated lines and worker crashes, config checks."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from evaluation.config import EvaluationConfig
+from evaluation.protocols import compute_reachable, sample_stable_pose
+from evaluation.runner import (
+    CONFIG_FILE,
+    TRIALS_FILE,
+    ResumeError,
+    RunError,
+    derive_rng,
+    load_trial_records,
+    record_key,
+    run_evaluation,
+)
+from suctionkit.errors import ConfigError
+from suctionkit.geometry import make_transform
+from suctionkit.grasp import SuctionGrasps
+
+OBJECTS = {
+    "basic": [("cube", "basic"), ("slab", "basic")],
+    "typical": [("mug", "typical")],
+}
+
+
+class FakePlanner:
+    """Quality is a function of the image only, so equal qualities mean equal images."""
+
+    requires_model = False
+
+    def __init__(self, name):
+        self.name = name
+
+    def plan(self, obs, rng):
+        if self.name == "boom":
+            raise RuntimeError("planner exploded")
+        q = float(abs(np.sin(obs.depth.sum() * 7.0)))
+        if self.name == "picky" and q < 0.5:
+            return SimpleNamespace(grasp=SuctionGrasps.empty("world"), quality=None)
+        offset = rng.uniform(-0.01, 0.01) if self.name == "jitter" else 0.0
+        point = obs.T_world_object[:3, 3] + [offset, 0.0, 0.05]
+        grasp = SuctionGrasps.from_arrays([point], [[0, 0, -1]], frame="world")
+        return SimpleNamespace(grasp=grasp, quality=q)
+
+    def score(self, obs, grasps):
+        # Prefers grasps near the top of the object: z of the contact point.
+        return np.clip(grasps.points[:, 2] * 10.0, 0.0, 1.0)
+
+
+class FakeBackend:
+    """Same methods as SimulationBackend; optional faults after a number of judged trials."""
+
+    def __init__(self, interrupt_after=None, exit_marker=None):
+        self.interrupt_after = interrupt_after
+        self.exit_marker = exit_marker
+        self.executed = 0
+
+    def list_objects(self, object_set):
+        return OBJECTS[object_set]
+
+    def load_object(self, object_set, name):
+        poses = np.stack([np.eye(4), make_transform(translation=[0, 0, 0.02])])
+        return SimpleNamespace(name=name, stable_poses=poses)
+
+    def settle(self, obj, rng):
+        return make_transform(translation=[*rng.uniform(-0.1, 0.1, 2), 0.0])
+
+    def render(self, obj, T_world_object, camera_rng, noise_rng):
+        T_world_camera = make_transform(translation=[0, 0, camera_rng.uniform(0.5, 0.7)])
+        return noise_rng.normal(size=(4, 4)), T_world_camera
+
+    def observation(self, depth, obj, T_world_object, planner):
+        return SimpleNamespace(depth=depth, T_world_object=T_world_object)
+
+    def create_planner(self, name, params):
+        return FakePlanner(name)
+
+    def execute(self, obj, T_world_object, grasp_world, rng):
+        if self.exit_marker is not None and not Path(self.exit_marker).exists():
+            Path(self.exit_marker).write_text("died once")
+            os._exit(3)  # a worker killed mid-run
+        self.executed += 1
+        if self.interrupt_after is not None and self.executed > self.interrupt_after:
+            raise KeyboardInterrupt
+        z = float(grasp_world.points[0, 2])
+        success = bool(rng.random() < 0.3 + 5.0 * z)
+        return {"success": success, "reason": "success" if success else "dropped_lifting",
+                "phase": "transport" if success else "lift", "z": np.float64(z)}  # fmt: skip
+
+    def sample_mesh_grasps(self, obj, n, rng):
+        approaches = rng.normal(size=(n, 3))
+        points = rng.uniform(0.0, 0.05, size=(n, 3))
+        return SuctionGrasps.from_arrays(points, approaches, frame="object")
+
+
+def make_config(**kw):
+    base = dict(object_sets=("basic", "typical"), planners=("steady", "jitter"), trials=3, seed=7)
+    base.update(kw)
+    return EvaluationConfig(**base)
+
+
+def strip_times(records):
+    return sorted(
+        ({k: v for k, v in r.items() if k != "planning_time_s"} for r in records),
+        key=record_key,
+    )
+
+
+def keys_in_file(out):
+    return [record_key(r) for r in load_trial_records(Path(out) / TRIALS_FILE)]
+
+
+def test_derive_rng_depends_on_every_part():
+    draws = {
+        args: derive_rng(*args).random()
+        for args in [(0, "mug", 1, 2), (1, "mug", 1, 2), (0, "cup", 1, 2), (0, "mug", 2, 2),
+                     (0, "mug", 1, 3)]
+    }  # fmt: skip
+    assert len(set(draws.values())) == len(draws)
+    assert derive_rng(0, "mug", 1, 2).random() == draws[(0, "mug", 1, 2)]
+
+
+def test_run_is_reproducible_and_complete(tmp_path):
+    config = make_config()
+    a = run_evaluation(config, tmp_path / "a", backend=FakeBackend())
+    b = run_evaluation(config, tmp_path / "b", backend=FakeBackend())
+    # 3 objects x 3 trials x 2 planners
+    assert len(a) == 18
+    assert strip_times(a) == strip_times(b)
+    assert sorted(keys_in_file(tmp_path / "a")) == sorted(record_key(r) for r in a)
+    saved = EvaluationConfig.load_json(tmp_path / "a" / CONFIG_FILE)
+    assert saved == config or saved.to_dict() == config.to_dict()
+    # another seed gives other scenes
+    c = run_evaluation(make_config(seed=8), tmp_path / "c", backend=FakeBackend())
+    assert [r["T_world_object"] for r in strip_times(c)] != [
+        r["T_world_object"] for r in strip_times(a)
+    ]
+
+
+def test_planners_share_the_scene_and_the_judge(tmp_path):
+    records = run_evaluation(make_config(), tmp_path, backend=FakeBackend())
+    by_trial = {}
+    for r in records:
+        by_trial.setdefault((r["object"], r["trial"]), []).append(r)
+    for (_, _), pair in by_trial.items():
+        steady, jitter = sorted(pair, key=lambda r: r["planner"])[::-1]
+        assert steady["T_world_object"] == jitter["T_world_object"]
+        assert steady["T_world_camera"] == jitter["T_world_camera"]
+        assert steady["quality"] == jitter["quality"]  # the same noisy image
+    # Trials differ from one another.
+    assert len({json.dumps(r["T_world_object"]) for r in records}) == 9
+    first = records[0]
+    assert set(first) >= {"object", "class", "trial", "T_world_object", "T_world_camera",
+                          "grasp", "quality", "success", "reason", "phase", "planning_time_s",
+                          "seed", "outcome"}  # fmt: skip
+    assert first["outcome"]["z"] == pytest.approx(first["grasp"]["point"][2])
+
+
+def test_subset_of_planners_sees_the_same_trials(tmp_path):
+    both = run_evaluation(make_config(), tmp_path / "both", backend=FakeBackend())
+    alone = run_evaluation(make_config(planners=("jitter",)), tmp_path / "one", FakeBackend())
+    jitter = [r for r in strip_times(both) if r["planner"] == "jitter"]
+    assert jitter == strip_times(alone)
+
+
+def test_interrupt_then_resume_runs_every_trial_exactly_once(tmp_path):
+    config = make_config()
+    with pytest.raises(KeyboardInterrupt):
+        run_evaluation(config, tmp_path, backend=FakeBackend(interrupt_after=7))
+    assert len(keys_in_file(tmp_path)) == 7
+    with pytest.raises(KeyboardInterrupt):  # a second interruption
+        run_evaluation(config, tmp_path, backend=FakeBackend(interrupt_after=4), resume=True)
+    assert len(keys_in_file(tmp_path)) == 11
+    records = run_evaluation(config, tmp_path, backend=FakeBackend(), resume=True)
+    keys = keys_in_file(tmp_path)
+    assert len(keys) == len(set(keys)) == 18
+    reference = run_evaluation(config, tmp_path / "ref", backend=FakeBackend())
+    assert strip_times(records) == strip_times(reference)
+
+
+def test_truncated_last_line_is_dropped_and_rerun(tmp_path, caplog):
+    config = make_config()
+    full = run_evaluation(config, tmp_path, backend=FakeBackend())
+    path = tmp_path / TRIALS_FILE
+    data = path.read_bytes()
+    last_start = data.rstrip(b"\n").rfind(b"\n") + 1
+    path.write_bytes(data[: last_start + 25])  # half of the last record, no newline
+    assert len(load_trial_records(path)) == 17
+    records = run_evaluation(config, tmp_path, backend=FakeBackend(), resume=True)
+    assert "truncated" in caplog.text
+    keys = keys_in_file(tmp_path)
+    assert len(keys) == len(set(keys)) == 18
+    assert path.read_bytes().count(b"\n") == 18  # repaired: every line complete
+    assert strip_times(records) == strip_times(full)
+
+
+def test_corrupt_middle_line_is_an_error(tmp_path):
+    run_evaluation(make_config(), tmp_path, backend=FakeBackend())
+    path = tmp_path / TRIALS_FILE
+    lines = path.read_text().splitlines(keepends=True)
+    lines[3] = "{not json\n"
+    path.write_text("".join(lines))
+    with pytest.raises(RunError, match="line 4"):
+        load_trial_records(path)
+
+
+def test_resume_with_another_config_is_refused(tmp_path):
+    run_evaluation(make_config(), tmp_path, backend=FakeBackend(interrupt_after=None))
+    with pytest.raises(ResumeError, match=r"\['seed', 'trials'\].*saved 3, requested 4"):
+        run_evaluation(make_config(trials=4, seed=1), tmp_path, FakeBackend(), resume=True)
+    with pytest.raises(RunError, match="--resume"):
+        run_evaluation(make_config(), tmp_path, backend=FakeBackend())
+    assert len(keys_in_file(tmp_path)) == 18  # nothing lost
+
+
+def test_unknown_config_key_and_bad_values():
+    with pytest.raises(ConfigError, match="unknown keys \\['trails'\\]"):
+        EvaluationConfig.from_dict({"trails": 3})
+    with pytest.raises(ConfigError, match="trials=0"):
+        EvaluationConfig(trials=0)
+    with pytest.raises(ConfigError, match="unknown \\['bogus'\\]"):
+        EvaluationConfig(protocols=("novel", "bogus"))
+
+
+def test_planner_failures_and_empty_plans_are_recorded(tmp_path):
+    config = make_config(planners=("boom", "picky", "steady"), object_sets=("typical",))
+    records = run_evaluation(config, tmp_path, backend=FakeBackend())
+    by = {(r["planner"], r["trial"]): r for r in records}
+    assert all(by[("boom", t)]["reason"] == "planner_error" for t in range(3))
+    assert "planner exploded" in by[("boom", 0)]["error"]
+    for t in range(3):
+        picky, steady = by[("picky", t)], by[("steady", t)]
+        if steady["quality"] < 0.5:
+            assert picky["reason"] == "no_grasp" and picky["grasp"] is None
+            assert picky["success"] is False
+        else:
+            assert picky["outcome"] == steady["outcome"]  # same grasp, same judge randomness
+
+
+def test_known_protocols_rank_and_classify(tmp_path):
+    config = make_config(
+        protocols=("known-best", "known-random"), model_planners=("steady",), planners=(),
+        object_sets=("typical",), trials=4, num_mesh_grasps=50, num_stable_poses=2,
+    )  # fmt: skip
+    records = run_evaluation(config, tmp_path, backend=FakeBackend())
+    best = [r for r in records if r["protocol"] == "known-best"]
+    rand = [r for r in records if r["protocol"] == "known-random"]
+    assert len(best) == len(rand) == 8  # 1 object x 2 poses x 4 trials
+    assert sorted(r["trial"] for r in best) == list(range(8))
+    # known-best: the highest-z reachable grasp, the same in every trial of a pose.
+    for pose in range(2):
+        rows = [r for r in best if r["trial"] // 4 == pose]
+        assert len({json.dumps(r["grasp"]) for r in rows}) == 1
+        assert len({json.dumps(r["T_world_object"]) for r in rows}) == 1
+        assert all(r["grasp"]["approach"][2] <= -np.cos(np.deg2rad(60)) + 1e-9 for r in rows)
+        assert rows[0]["quality"] >= max(r["quality"] for r in rand if r["trial"] // 4 == pose)
+    # known-random: distinct grasps, and the quality is the planner's score of that grasp.
+    assert len({json.dumps(r["grasp"]) for r in rand}) == 8
+    for r in rand:
+        assert r["quality"] == pytest.approx(min(r["grasp"]["point"][2] * 10, 1.0))
+
+
+def test_known_random_shares_outcomes_between_planners(tmp_path):
+    config = make_config(
+        protocols=("known-random",), model_planners=("steady", "jitter"), planners=(),
+        object_sets=("typical",), trials=3, num_mesh_grasps=20, num_stable_poses=1,
+    )  # fmt: skip
+    backend = FakeBackend()
+    records = run_evaluation(config, tmp_path, backend=backend)
+    assert backend.executed == 3  # each drawn grasp judged once for both planners
+    by = {(r["planner"], r["trial"]): r for r in records}
+    for t in range(3):
+        assert by[("steady", t)]["outcome"] == by[("jitter", t)]["outcome"]
+
+
+def test_stable_pose_and_reachability_micro_scene():
+    obj = SimpleNamespace(stable_poses=np.stack([np.eye(4), make_transform(translation=[0, 0, 1])]))
+    T = sample_stable_pose(obj, 3, np.random.default_rng(0))  # 3 % 2 -> pose 1
+    assert T[2, 3] == pytest.approx(1.0)
+    assert np.all(np.abs(T[:2, 3]) <= 0.1)
+    assert np.allclose(T[:3, :3].T @ T[:3, :3], np.eye(3))
+    c45 = np.cos(np.deg2rad(45))
+    grasps = SuctionGrasps.from_arrays(
+        [[0, 0, 0.05], [0, 0, 0.05], [0, 0, 0.05], [0, 0, 0.0]],
+        [[0, 0, -1], [c45, 0, -c45], [1, 0, 0], [0, 0, -1]],  # down, 45 deg, sideways, at table
+        frame="world",
+    )
+    np.testing.assert_array_equal(compute_reachable(grasps, 60), [True, True, False, False])
+    np.testing.assert_array_equal(compute_reachable(grasps, 30), [True, False, False, False])
+
+
+def test_process_pool_matches_in_process_and_survives_a_dead_worker(tmp_path):
+    config = make_config()
+    serial = run_evaluation(config, tmp_path / "serial", backend=FakeBackend())
+    marker = tmp_path / "died"
+    with pytest.raises(RunError, match="worker process died"):
+        run_evaluation(config, tmp_path / "pool", backend=FakeBackend(exit_marker=marker),
+                       workers=2)  # fmt: skip
+    assert marker.exists()
+    before = keys_in_file(tmp_path / "pool")
+    assert len(before) < 18
+    records = run_evaluation(config, tmp_path / "pool", FakeBackend(), workers=2, resume=True)
+    keys = keys_in_file(tmp_path / "pool")
+    assert len(keys) == len(set(keys)) == 18 and keys[: len(before)] == before
+    assert strip_times(records) == strip_times(serial)
