@@ -19,6 +19,11 @@ class Tolerances:
     """Vertices closer than this are merged when a mesh is loaded."""
     wrench_residual: float = 1e-3
     """Resisted iff the QP residual min ||G alpha + w||^2 <= this (authors' code)."""
+    cone_clearance_m: float = 1e-3
+    """A mesh point counts as inside the suction cup's cone only if it lies more than this on
+    the gripper side of the cone surface interpolated from the rim (the compliant lip wraps the
+    sub-millimetre sagitta of a convex surface between two rim vertices; larger intrusions are
+    collisions)."""
 
 
 TOL = Tolerances()

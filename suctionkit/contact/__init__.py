@@ -1,0 +1,18 @@
+"""The compliant suction contact model (paper Sec. IV, Appendices II, III and V).
+
+- :func:`compute_seal`: the quasi-static spring seal model,
+- :func:`compute_wrench_resistance`: the suction ring (or soft finger) wrench resistance,
+- :func:`compute_robustness`: robust wrench resistance under perturbations,
+- :func:`sample_surface_grasps`: head-on candidates uniform on the surface.
+"""
+
+from suctionkit.contact.sampling import sample_surface_grasps
+from suctionkit.contact.seal import SealReason, SealResult, compute_cup_rays, compute_seal
+
+__all__ = [
+    "SealReason",
+    "SealResult",
+    "compute_cup_rays",
+    "compute_seal",
+    "sample_surface_grasps",
+]
