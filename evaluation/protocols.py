@@ -37,11 +37,12 @@ from evaluation.runner import (
     STREAM_NOISE,
     STREAM_PICK,
     STREAM_POSE,
+    TrialScene,
     TrialUnit,
     derive_rng,
+    emit_setup_failure,
     format_error,
     judge_grasp,
-    make_record,
 )
 from suctionkit.constants import TOL
 from suctionkit.geometry import make_transform
@@ -97,29 +98,23 @@ def _mesh_grasps(backend, config: EvaluationConfig, unit: TrialUnit) -> SuctionG
 def run_known_unit(backend, config: EvaluationConfig, unit: TrialUnit, emit) -> None:
     """Run the missing trials of one (object, stable pose) of a known-model protocol."""
     seed, name, pose = config.seed, unit.object_name, unit.index
-    T_world_object = T_world_camera = None
+    scene = TrialScene(unit, seed)
     try:
         obj = backend.load_object(unit.object_set, name)
         grasps_object = _mesh_grasps(backend, config, unit)
         T_world_object = sample_stable_pose(obj, pose, derive_rng(seed, name, pose, STREAM_POSE))
+        scene = TrialScene(unit, seed, obj, T_world_object)
         depth, T_world_camera = backend.render(
             obj,
             T_world_object,
             derive_rng(seed, name, pose, STREAM_POSE, STREAM_CAMERA),
             derive_rng(seed, name, pose, STREAM_POSE, STREAM_NOISE),
         )
+        scene = TrialScene(unit, seed, obj, T_world_object, T_world_camera)
         world = grasps_object.transformed(T_world_object, "world")
         candidates = world[compute_reachable(world, config.reachable_angle_deg)]
     except Exception as exc:
-        log.warning("%s pose %d: setup failed: %s", name, pose, format_error(exc))
-        for planner_name, t in unit.todo:
-            emit(
-                make_record(
-                    unit, planner_name, t, seed, T_world_object, T_world_camera, None, None,
-                    {"success": False, "reason": "error", "phase": "setup"}, None,
-                    format_error(exc),
-                )
-            )  # fmt: skip
+        emit_setup_failure(scene, exc, emit)
         return
     if len(candidates) == 0:
         log.warning("%s pose %d: no reachable grasp among %d", name, pose, len(grasps_object))
@@ -158,7 +153,6 @@ def run_known_unit(backend, config: EvaluationConfig, unit: TrialUnit, emit) -> 
                     grasp, quality = candidates[int(picks[j])], qualities[j]
             emit(
                 judge_grasp(
-                    backend, config, unit, obj, planner_name, t, T_world_object,
-                    T_world_camera, grasp, quality, elapsed, error, outcomes,
+                    backend, scene, planner_name, t, grasp, quality, elapsed, error, outcomes
                 )
-            )  # fmt: skip
+            )

@@ -200,20 +200,54 @@ def _jsonable(value):
     return value
 
 
+@dataclass(frozen=True)
+class TrialUnit:
+    """Trials that share one scene: one object and one trial (novel) or one stable pose
+    (known-model protocols), with the keys still to run.
+
+    Attributes
+    ----------
+    protocol, object_set, object_name, object_class : str
+    index : int
+        Novel: the trial index. Known-model protocols: the stable pose index.
+    todo : tuple of (planner, trial)
+        The missing keys of this unit.
+    """
+
+    protocol: str
+    object_set: str
+    object_name: str
+    object_class: str
+    index: int
+    todo: tuple[tuple[str, int], ...]
+
+
+@dataclass(frozen=True, eq=False)
+class TrialScene:
+    """What the trials of one unit share: the object, its pose and the camera pose.
+
+    Poses are ``None`` when setting the scene up failed before they were known.
+    """
+
+    unit: TrialUnit
+    seed: int
+    obj: object = None
+    T_world_object: np.ndarray | None = None
+    T_world_camera: np.ndarray | None = None
+
+
 def make_record(
-    unit: TrialUnit,
+    scene: TrialScene,
     planner: str,
     trial: int,
-    seed: int,
-    T_world_object,
-    T_world_camera,
-    grasp_world: SuctionGrasps | None,
-    quality,
     outcome: dict,
-    planning_time_s: float | None,
+    grasp_world: SuctionGrasps | None = None,
+    quality=None,
+    planning_time_s: float | None = None,
     error: str | None = None,
 ) -> dict:
     """One JSON-ready trial record (see the module docstring for the fields)."""
+    unit = scene.unit
     grasp = None
     if grasp_world is not None and len(grasp_world):
         grasp = {
@@ -227,9 +261,9 @@ def make_record(
         "class": unit.object_class,
         "planner": planner,
         "trial": int(trial),
-        "seed": int(seed),
-        "T_world_object": None if T_world_object is None else np.asarray(T_world_object).tolist(),
-        "T_world_camera": None if T_world_camera is None else np.asarray(T_world_camera).tolist(),
+        "seed": int(scene.seed),
+        "T_world_object": _matrix_or_none(scene.T_world_object),
+        "T_world_camera": _matrix_or_none(scene.T_world_camera),
         "grasp": grasp,
         "quality": _float_or_none(quality),
         "success": bool(outcome.get("success", False)),
@@ -239,6 +273,25 @@ def make_record(
         "outcome": _jsonable(outcome),
         "error": error,
     }
+
+
+def _matrix_or_none(T) -> list | None:
+    return None if T is None else np.asarray(T, dtype=np.float64).tolist()
+
+
+def emit_setup_failure(scene: TrialScene, exc: Exception, emit) -> None:
+    """Record every missing trial of a unit whose scene could not be set up."""
+    unit = scene.unit
+    log.warning(
+        "%s %s unit %d: setup failed: %s",
+        unit.protocol,
+        unit.object_name,
+        unit.index,
+        format_error(exc),
+    )
+    outcome = {"success": False, "reason": "error", "phase": "setup"}
+    for planner_name, trial in unit.todo:
+        emit(make_record(scene, planner_name, trial, outcome, error=format_error(exc)))
 
 
 # ----------------------------------------------------------------------------- services
@@ -361,28 +414,6 @@ class SimulationBackend:
 
 
 # ----------------------------------------------------------------------------- units of work
-@dataclass(frozen=True)
-class TrialUnit:
-    """Trials that share one scene: one object and one trial (novel) or one stable pose
-    (known-model protocols), with the keys still to run.
-
-    Attributes
-    ----------
-    protocol, object_set, object_name, object_class : str
-    index : int
-        Novel: the trial index. Known-model protocols: the stable pose index.
-    todo : tuple of (planner, trial)
-        The missing keys of this unit.
-    """
-
-    protocol: str
-    object_set: str
-    object_name: str
-    object_class: str
-    index: int
-    todo: tuple[tuple[str, int], ...]
-
-
 def plan_units(
     config: EvaluationConfig, objects: dict[str, list[tuple[str, str]]], done: set
 ) -> list[TrialUnit]:
@@ -420,26 +451,20 @@ def plan_units(
 def run_novel_unit(backend, config: EvaluationConfig, unit: TrialUnit, emit) -> None:
     """Run the novel-object trials of one (object, trial): one scene, every missing planner."""
     seed, name, trial = config.seed, unit.object_name, unit.index
-    T_world_object = T_world_camera = None
+    scene = TrialScene(unit, seed)
     try:
         obj = backend.load_object(unit.object_set, name)
         T_world_object = backend.settle(obj, derive_rng(seed, name, trial, STREAM_SETTLE))
+        scene = TrialScene(unit, seed, obj, T_world_object)
         depth, T_world_camera = backend.render(
             obj,
             T_world_object,
             derive_rng(seed, name, trial, STREAM_CAMERA),
             derive_rng(seed, name, trial, STREAM_NOISE),
         )
+        scene = TrialScene(unit, seed, obj, T_world_object, T_world_camera)
     except Exception as exc:
-        log.warning("%s trial %d: scene setup failed: %s", name, trial, format_error(exc))
-        for planner_name, t in unit.todo:
-            emit(
-                make_record(
-                    unit, planner_name, t, seed, T_world_object, T_world_camera, None, None,
-                    {"success": False, "reason": "error", "phase": "setup"}, None,
-                    format_error(exc),
-                )
-            )  # fmt: skip
+        emit_setup_failure(scene, exc, emit)
         return
     for planner_name, t in unit.todo:
         grasp, quality, elapsed, error = None, None, None, None
@@ -459,50 +484,51 @@ def run_novel_unit(backend, config: EvaluationConfig, unit: TrialUnit, emit) -> 
         except Exception as exc:
             error = format_error(exc)
             log.warning("planner %s failed on %s trial %d: %s", planner_name, name, t, error)
-        emit(
-            judge_grasp(
-                backend, config, unit, obj, planner_name, t, T_world_object, T_world_camera,
-                grasp, quality, elapsed, error,
-            )
-        )  # fmt: skip
+        emit(judge_grasp(backend, scene, planner_name, t, grasp, quality, elapsed, error))
 
 
 def judge_grasp(
-    backend, config, unit, obj, planner_name, trial, T_world_object, T_world_camera,
-    grasp, quality, elapsed, planner_error=None, outcome_cache=None,
-) -> dict:  # fmt: skip
-    """Judge one planned grasp and build its record; ``outcome_cache`` shares identical runs."""
-    seed, name = config.seed, unit.object_name
+    backend,
+    scene: TrialScene,
+    planner_name: str,
+    trial: int,
+    grasp: SuctionGrasps | None,
+    quality: float | None,
+    planning_time_s: float | None,
+    planner_error: str | None = None,
+    outcome_cache: dict | None = None,
+) -> dict:
+    """Execute a planned grasp (world frame) in the judge and build its record.
+
+    A planner error or an empty grasp is recorded without calling the judge. ``outcome_cache``
+    (optional) shares the outcome of identical (trial, grasp) executions between planners; the
+    judge's randomness depends only on (seed, object, trial), so sharing changes no result.
+    """
     if planner_error is not None:
         outcome = {"success": False, "reason": "planner_error", "phase": "plan"}
         return make_record(
-            unit, planner_name, trial, seed, T_world_object, T_world_camera, None, None,
-            outcome, elapsed, planner_error,
-        )  # fmt: skip
+            scene, planner_name, trial, outcome, None, None, planning_time_s, planner_error
+        )
     if grasp is None or len(grasp) == 0:
         return make_record(
-            unit, planner_name, trial, seed, T_world_object, T_world_camera, grasp, None,
-            NO_GRASP_OUTCOME, elapsed,
-        )  # fmt: skip
+            scene, planner_name, trial, NO_GRASP_OUTCOME, None, None, planning_time_s
+        )
+    grasp = grasp[:1]
     cache_key = (trial, grasp.points.tobytes(), grasp.approaches.tobytes())
     error = None
     if outcome_cache is not None and cache_key in outcome_cache:
         outcome = outcome_cache[cache_key]
     else:
+        rng = derive_rng(scene.seed, scene.unit.object_name, trial, STREAM_JUDGE)
         try:
-            outcome = backend.execute(
-                obj, T_world_object, grasp[:1], derive_rng(seed, name, trial, STREAM_JUDGE)
-            )
+            outcome = backend.execute(scene.obj, scene.T_world_object, grasp, rng)
         except Exception as exc:
             error = format_error(exc)
-            log.warning("judge failed on %s trial %d: %s", name, trial, error)
+            log.warning("judge failed on %s trial %d: %s", scene.unit.object_name, trial, error)
             outcome = {"success": False, "reason": "error", "phase": "judge"}
         if outcome_cache is not None and error is None:
             outcome_cache[cache_key] = outcome
-    return make_record(
-        unit, planner_name, trial, seed, T_world_object, T_world_camera, grasp, quality,
-        outcome, elapsed, error,
-    )  # fmt: skip
+    return make_record(scene, planner_name, trial, outcome, grasp, quality, planning_time_s, error)
 
 
 def run_unit(backend, config: EvaluationConfig, unit: TrialUnit, emit: Callable) -> None:
