@@ -50,3 +50,11 @@ def require(module: str, extra: str):
             f"{module!r} is needed for this feature; install it with "
             f"`pip install 'suctionkit[{extra}]'`"
         ) from exc
+
+
+class PlannerInputError(SuctionKitError, ValueError):
+    """An observation that a planner cannot use (e.g. a known-model planner given no model)."""
+
+
+class UnknownPlannerError(ConfigError):
+    """A planner name that is not registered; the message suggests the closest names."""

@@ -1,0 +1,469 @@
+"""The paper's known-model metrics as planners (Sec. VII-C): PC3D, SS, WR and RWR.
+
+These planners know the object's mesh (``Observation.object_model``) and pose
+(``Observation.T_world_object``). Each plan
+
+1. samples ``num_candidates`` grasps uniformly on the mesh surface, approach = inward normal
+   (:func:`suctionkit.contact.sample_surface_grasps`), and moves them into the world frame;
+2. keeps the *reachable and visible* ones: approach within ``max_approach_angle_deg`` of
+   straight down (world -z; ``approach_reference="camera"`` measures from the optical axis
+   instead), grasp point at least ``min_height_m`` above the table, and (``check_visibility``)
+   the point seen by the camera: it projects into the image and the observed depth at its pixel
+   is within ``visibility_tolerance_m`` of the point's own depth (nothing occludes it);
+3. scores them with the metric and returns world-frame grasps (with their pixels).
+
+Metrics (all grasps are converted to the object frame; gravity comes from ``T_world_object``):
+
+``pc3d``
+    Planarity-centroid on the mesh: rays cast along the approach onto the mesh at the centre and
+    ``num_rings`` x ``num_sectors`` points of the cup's disc give the footprint; its RMS error
+    from the approach plane (through the hits' mean) must be at most ``planarity_threshold_m``
+    with every ray landing within ``window_m`` of the grasp point along the approach (otherwise
+    the patch is non-planar). Quality as for the point-cloud ``planarity_centroid``, with the
+    distance to the object's centre of mass.
+``spring_stretch``
+    ``1 - max_stretch / cup.max_stretch`` of the seal (clipped to [0, 1]), 0 without a seal.
+``wrench_resistance``
+    1 if a seal forms and resists the target wrench (gravity on ``mass_kg``; None = the contact
+    model's default of 1 kg, the authors' code), else 0. Ties among equal qualities are broken
+    by the smaller spring stretch (the seal that deforms the cup least), then by candidate order.
+``robust_wrench_resistance``
+    The RWR metric: the fraction of ``num_samples`` perturbed samples (grasp pose, object pose,
+    centre of mass, friction, wrench) that seal and resist. Ties are broken by the nominal
+    seal's spring stretch. The perturbations are drawn from ``numpy.random.default_rng(seed)``
+    on every ``score``/``plan`` call, so qualities are a deterministic function of the batch
+    (``score`` on the plan's candidates reproduces the plan's qualities), but the same grasp in a
+    different batch sees different samples.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+
+from planners.base import (
+    Constraint,
+    Observation,
+    Planner,
+    instance_of,
+    one_of,
+    optional,
+    positive_int,
+    positive_real,
+    real_in,
+)
+from planners.pointcloud import compute_footprint_rms, compute_planarity_centroid_quality
+from suctionkit.geometry import compute_frames, invert_transform, transform_points
+from suctionkit.grasp import SuctionGrasps
+
+log = logging.getLogger(__name__)
+
+DOWN = np.array([0.0, 0.0, -1.0])
+"""Straight down in the world frame (z up)."""
+
+
+def compute_reachable(
+    obs: Observation,
+    grasps_world: SuctionGrasps,
+    max_approach_angle_deg: float,
+    approach_reference: str = "down",
+    min_height_m: float = 0.002,
+    check_visibility: bool = True,
+    visibility_tolerance_m: float = 0.005,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Which world-frame grasps a top-down gripper can reach and the camera can see.
+
+    Parameters
+    ----------
+    obs : Observation
+        Needs the camera pose ``depth.T_world_camera``.
+    grasps_world : SuctionGrasps
+        In the world frame.
+    max_approach_angle_deg : float
+        Largest angle between the approach and the reference direction.
+    approach_reference : {"down", "camera"}
+        World -z, or the camera's optical axis.
+    min_height_m : float
+        Grasp points lower than this above the table (z = 0) are unreachable.
+    check_visibility : bool
+        Require the observed depth at the point's pixel to match the point's depth.
+    visibility_tolerance_m : float
+
+    Returns
+    -------
+    keep : (N,) bool
+    pixels : (N, 2) float64
+        ``(u, v)`` image coordinates of each point (NaN behind the camera).
+    """
+    T_camera_world = invert_transform(obs.T_world_camera)
+    if approach_reference == "down":
+        ref = DOWN
+    else:
+        ref = obs.T_world_camera[:3, 2]
+    cos_angle = grasps_world.approaches @ ref
+    keep = cos_angle >= np.cos(np.deg2rad(max_approach_angle_deg)) - 1e-12
+    keep &= grasps_world.points[:, 2] >= min_height_m
+    points_camera = transform_points(T_camera_world, grasps_world.points)
+    pixels = obs.intrinsics.project(points_camera)
+    if check_visibility:
+        inside = obs.intrinsics.contains(pixels)
+        uv = np.where(inside[:, None], np.rint(np.nan_to_num(pixels)), 0).astype(np.int64)
+        observed = obs.depth.depth_m[uv[:, 1], uv[:, 0]].astype(np.float64)
+        with np.errstate(invalid="ignore"):
+            seen = (
+                inside
+                & np.isfinite(observed)
+                & (observed > 0)
+                & (np.abs(observed - points_camera[:, 2]) <= visibility_tolerance_m)
+            )
+        keep &= seen
+    return keep, pixels
+
+
+class KnownModelPlanner(Planner):
+    """Shared machinery of the known-model planners (not registered itself)."""
+
+    requires_model = True
+    _parameter_constraints = {
+        "num_candidates": positive_int(),
+        "max_approach_angle_deg": real_in(0.0, 90.0),
+        "approach_reference": one_of("down", "camera"),
+        "min_height_m": Constraint(
+            lambda v: isinstance(v, (int, float)) and np.isfinite(v), "a finite number"
+        ),
+        "check_visibility": one_of(True, False),
+        "visibility_tolerance_m": positive_real(),
+        "cup": instance_of("suctionkit.cup:SuctionCup"),
+        "num_rings": positive_int(),
+        "num_sectors": positive_int(),
+        "window_m": optional(positive_real()),
+        "planarity_threshold_m": positive_real(),
+        "centroid_scale_m": positive_real(),
+        "nonplanar_factor": real_in(0.0, 1.0),
+        "friction": real_in(0.0, 10.0),
+        "mass_kg": optional(positive_real()),
+        "num_samples": positive_int(),
+        "seed": Constraint(
+            lambda v: isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 0,
+            "a non-negative integer",
+        ),
+        "perturbations": instance_of("suctionkit.contact:Perturbations"),
+    }
+
+    def _cup(self):
+        from suctionkit.cup import SuctionCup
+
+        return SuctionCup() if self.cup is None else self.cup
+
+    def _sample_candidates(self, obs, context, rng) -> SuctionGrasps:
+        from suctionkit.contact import sample_surface_grasps
+
+        grasps = sample_surface_grasps(obs.object_model, self.num_candidates, rng)
+        world = obs.to_frame(grasps, "world")
+        keep, pixels = compute_reachable(
+            obs,
+            world,
+            self.max_approach_angle_deg,
+            self.approach_reference,
+            self.min_height_m,
+            self.check_visibility,
+            self.visibility_tolerance_m,
+        )
+        world = SuctionGrasps(world.points, world.approaches, "world", None, pixels)
+        log.debug("%s: %d of %d surface samples reachable", self._label(), keep.sum(), len(keep))
+        return world[keep]
+
+    def _score(self, obs, context, grasps):
+        return self._score_object(obs, obs.to_frame(grasps, "object"))
+
+    def _score_object(self, obs: Observation, grasps: SuctionGrasps):
+        raise NotImplementedError
+
+
+_COMMON_DOC = """
+    num_candidates : int
+        Surface samples drawn per plan (before the reachability filter).
+    max_approach_angle_deg : float
+        Largest angle between the approach and straight down (or the optical axis).
+    approach_reference : {"down", "camera"}
+    min_height_m : float
+        Smallest grasp point height above the table.
+    check_visibility : bool
+        Keep only grasp points the camera sees (observed depth matches).
+    visibility_tolerance_m : float
+    cup : SuctionCup, optional
+        ``SuctionCup()`` when None."""
+
+
+def _common_init(self, kw) -> None:
+    for name in (
+        "num_candidates",
+        "max_approach_angle_deg",
+        "approach_reference",
+        "min_height_m",
+        "check_visibility",
+        "visibility_tolerance_m",
+        "cup",
+    ):
+        setattr(self, name, kw[name])
+
+
+class PC3DPlanner(KnownModelPlanner):
+    """Known model: planarity-centroid on the 3D mesh (paper VII-C).
+
+    Parameters
+    ----------{common}
+    num_rings, num_sectors : int
+        Disc samples: the centre plus ``num_rings`` rings of ``num_sectors`` rays.
+    window_m : float, optional
+        Largest axial offset of a disc hit from the grasp point; None uses the cup's height.
+    planarity_threshold_m, centroid_scale_m, nonplanar_factor : float
+        As for the point-cloud ``planarity_centroid``.
+    """
+
+    def __init__(
+        self,
+        *,
+        num_candidates: int = 200,
+        max_approach_angle_deg: float = 45.0,
+        approach_reference: str = "down",
+        min_height_m: float = 0.002,
+        check_visibility: bool = True,
+        visibility_tolerance_m: float = 0.005,
+        cup=None,
+        num_rings: int = 3,
+        num_sectors: int = 8,
+        window_m: float | None = None,
+        planarity_threshold_m: float = 1e-3,
+        centroid_scale_m: float = 0.02,
+        nonplanar_factor: float = 0.1,
+    ):
+        _common_init(self, locals())
+        self.num_rings = num_rings
+        self.num_sectors = num_sectors
+        self.window_m = window_m
+        self.planarity_threshold_m = planarity_threshold_m
+        self.centroid_scale_m = centroid_scale_m
+        self.nonplanar_factor = nonplanar_factor
+
+    def _score_object(self, obs, grasps):
+        obj = obs.object_model
+        cup = self._cup()
+        rms = compute_mesh_planarity(
+            obj,
+            grasps.points,
+            grasps.approaches,
+            cup.radius_m,
+            cup.height_m if self.window_m is None else self.window_m,
+            self.num_rings,
+            self.num_sectors,
+        )
+        dist = np.linalg.norm(grasps.points - obj.center_of_mass, axis=1)
+        q = compute_planarity_centroid_quality(
+            rms, dist, self.planarity_threshold_m, self.centroid_scale_m, self.nonplanar_factor
+        )
+        return q, {"planarity_rms_m": rms, "centroid_distance_m": dist}
+
+
+def compute_mesh_planarity(
+    obj,
+    points: np.ndarray,
+    approaches: np.ndarray,
+    radius_m: float,
+    window_m: float,
+    num_rings: int = 3,
+    num_sectors: int = 8,
+) -> np.ndarray:
+    """RMS error of the mesh from the approach plane over the cup's disc, by ray casting.
+
+    One batched ``cast_rays`` call: for each grasp, rays along ``v`` from outside the object
+    through the centre and ``num_rings x num_sectors`` points of the disc of radius ``radius_m``.
+
+    Parameters
+    ----------
+    obj : ObjectModel
+    points, approaches : (N, 3) float64
+        Object frame.
+    radius_m, window_m : float
+        Disc radius; a hit farther than ``window_m`` from ``p`` along ``v`` (or a miss) makes the
+        footprint unsupported.
+
+    Returns
+    -------
+    rms : (N,) float64
+        ``inf`` where unsupported.
+    """
+    import open3d as o3d
+
+    n = len(points)
+    if n == 0:
+        return np.zeros(0)
+    radii = np.repeat(radius_m * np.arange(1, num_rings + 1) / num_rings, num_sectors)
+    phi = np.tile(2 * np.pi * np.arange(num_sectors) / num_sectors, num_rings)
+    disc = np.concatenate([[[0.0, 0.0]], np.stack([radii * np.cos(phi), radii * np.sin(phi)], 1)])
+    k = len(disc)
+    frames = compute_frames(approaches)
+    offsets = np.einsum("nij,kj->nki", frames[:, :, :2], disc)  # (N, K, 3)
+    standoff = 2.0 * obj.bounding_radius_m + window_m
+    v = np.broadcast_to(approaches[:, None, :], (n, k, 3))
+    origins = points[:, None, :] + offsets - standoff * v
+    rays = np.concatenate([origins, v], axis=2).reshape(-1, 6).astype(np.float32)
+    t = obj.raycasting_scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy()
+    axial = (t.astype(np.float64) - standoff).reshape(n, k)
+    supported = np.all(np.isfinite(axial) & (np.abs(axial) <= window_m), axis=1)
+    index = np.repeat(np.arange(n), k)
+    flat_axial = np.where(np.isfinite(axial), axial, 0.0).reshape(-1)
+    d = (offsets + flat_axial.reshape(n, k)[:, :, None] * v).reshape(-1, 3)
+    rms, _ = compute_footprint_rms(index, d, flat_axial, n, "approach")
+    return np.where(supported, rms, np.inf)
+
+
+class SpringStretchPlanner(KnownModelPlanner):
+    """Known model: 1 - max spring stretch / limit of the seal, 0 without a seal (paper VII-C).
+
+    Parameters
+    ----------{common}
+    """
+
+    def __init__(
+        self,
+        *,
+        num_candidates: int = 200,
+        max_approach_angle_deg: float = 45.0,
+        approach_reference: str = "down",
+        min_height_m: float = 0.002,
+        check_visibility: bool = True,
+        visibility_tolerance_m: float = 0.005,
+        cup=None,
+    ):
+        _common_init(self, locals())
+
+    def _score_object(self, obs, grasps):
+        from suctionkit.contact import compute_seal
+
+        cup = self._cup()
+        seal = compute_seal(obs.object_model, grasps, cup)
+        stretch = np.asarray(seal.max_stretch, dtype=np.float64)
+        with np.errstate(invalid="ignore"):
+            q = np.clip(1.0 - stretch / cup.max_stretch, 0.0, 1.0)
+        q = np.where(seal.sealed & np.isfinite(stretch), q, 0.0)
+        return q, {"max_stretch": stretch, "sealed": np.asarray(seal.sealed)}
+
+
+class WrenchResistancePlanner(KnownModelPlanner):
+    """Known model: 1 if a seal forms and resists gravity, else 0 (paper VII-C).
+
+    Parameters
+    ----------{common}
+    friction : float
+        Coulomb friction coefficient (the paper's mean, 0.5).
+    mass_kg : float, optional
+        Mass whose weight is the target wrench; None uses the contact model's default (1 kg).
+    """
+
+    def __init__(
+        self,
+        *,
+        num_candidates: int = 200,
+        max_approach_angle_deg: float = 45.0,
+        approach_reference: str = "down",
+        min_height_m: float = 0.002,
+        check_visibility: bool = True,
+        visibility_tolerance_m: float = 0.005,
+        cup=None,
+        friction: float = 0.5,
+        mass_kg: float | None = None,
+    ):
+        _common_init(self, locals())
+        self.friction = friction
+        self.mass_kg = mass_kg
+
+    def _score_object(self, obs, grasps):
+        from suctionkit.contact import (
+            compute_gravity_wrench,
+            compute_seal,
+            compute_wrench_resistance,
+        )
+
+        obj, cup = obs.object_model, self._cup()
+        seal = compute_seal(obj, grasps, cup)
+        wrench = None
+        if self.mass_kg is not None:
+            wrench = compute_gravity_wrench(obj, self.mass_kg, obs.T_world_object)
+        wr = compute_wrench_resistance(
+            obj,
+            grasps,
+            cup,
+            wrench=wrench,
+            friction=self.friction,
+            seal=seal,
+            T_world_object=obs.T_world_object,
+        )
+        ok = np.asarray(seal.sealed) & np.asarray(wr.resisted)
+        stretch = np.asarray(seal.max_stretch, dtype=np.float64)
+        tiebreak = np.where(np.isfinite(stretch), -stretch, -np.inf)
+        return ok.astype(np.float64), {
+            "max_stretch": stretch,
+            "residual": np.asarray(wr.residual, dtype=np.float64),
+            "tiebreak": tiebreak,
+        }
+
+
+class RobustWrenchResistancePlanner(KnownModelPlanner):
+    """Known model: wrench resistance averaged over perturbations (RWR, paper VII-C).
+
+    Parameters
+    ----------{common}
+    num_samples : int
+        Perturbed samples per grasp (the authors' code: 10).
+    seed : int
+        Seed of the perturbation samples (see the module docstring).
+    perturbations : suctionkit.contact.Perturbations, optional
+        Perturbation standard deviations; None uses the contact model's defaults.
+    """
+
+    def __init__(
+        self,
+        *,
+        num_candidates: int = 200,
+        max_approach_angle_deg: float = 45.0,
+        approach_reference: str = "down",
+        min_height_m: float = 0.002,
+        check_visibility: bool = True,
+        visibility_tolerance_m: float = 0.005,
+        cup=None,
+        num_samples: int = 10,
+        seed: int = 0,
+        perturbations=None,
+    ):
+        _common_init(self, locals())
+        self.num_samples = num_samples
+        self.seed = seed
+        self.perturbations = perturbations
+
+    def _score_object(self, obs, grasps):
+        from suctionkit.contact import compute_robust_wrench_resistance, compute_seal
+
+        obj, cup = obs.object_model, self._cup()
+        q = compute_robust_wrench_resistance(
+            obj,
+            grasps,
+            cup,
+            num_samples=self.num_samples,
+            rng=np.random.default_rng(self.seed),
+            perturbations=self.perturbations,
+            T_world_object=obs.T_world_object,
+        )
+        stretch = np.asarray(compute_seal(obj, grasps, cup).max_stretch, dtype=np.float64)
+        tiebreak = np.where(np.isfinite(stretch), -stretch, -np.inf)
+        return np.asarray(q, dtype=np.float64), {"max_stretch": stretch, "tiebreak": tiebreak}
+
+
+for _cls in (
+    PC3DPlanner,
+    SpringStretchPlanner,
+    WrenchResistancePlanner,
+    RobustWrenchResistancePlanner,
+):
+    _cls.__doc__ = _cls.__doc__.replace("{common}", _COMMON_DOC)

@@ -1,0 +1,492 @@
+"""The paper's point-cloud baselines (Sec. VII-D): Planarity, Centroid, Planarity-Centroid.
+
+All three sample candidates from the depth image (object pixels, approach = inward normal,
+within ``max_approach_angle_deg`` of the optical axis;
+:func:`suctionkit.candidates.sample_image_grasps`) and score them on the segmented object's point
+cloud in the camera frame.
+
+Planarity
+    For each candidate (point ``p``, approach ``v``) take the object points inside the cup's
+    footprint: perpendicular distance to the approach axis at most the cup radius ``r`` and
+    axial offset within ``window`` (default: the cup's cone height). The error is the RMS
+    distance of those points from the *approach plane* (the plane orthogonal to ``v`` through
+    their mean; ``plane="fit"`` uses the least-squares plane instead, ignoring how ``v`` is
+    tilted against the surface). The paper uses the *sum* of squared errors; we divide by the
+    number of points so that the score does not depend on the camera's distance and resolution.
+    A disc that is not fully covered (any of ``num_sectors`` angular sectors of its outer band
+    holds no object point: an overhang past an edge or the object's silhouette) is
+    *unsupported* and gets error ``inf``. Quality ``1 / (1 + (rms / planarity_scale_m)^2)``,
+    the inverse squared error with a scale: 1 for a perfect plane, 0.5 at
+    ``planarity_scale_m`` (1 mm), 0 unsupported.
+    With the approach plane, 1 mm RMS over a disc of r = 7.5 mm is a surface tilted by about
+    15 degrees against ``v`` (``rms = r tan(theta) / 2``), the tilt the default cup's springs
+    tolerate, or a cylinder of about 8 mm radius (``rms = r^2 / (4 sqrt(3) R)``).
+Centroid
+    Quality ``1 / (1 + d / centroid_scale_m)`` for the distance ``d`` from the candidate point to
+    the centroid of the segmented object's points (0.5 at 2 cm).
+Planarity-Centroid
+    The centroid quality for candidates whose planarity RMS is at most
+    ``planarity_threshold_m`` (1 mm, see above) and a supported disc; other candidates get the
+    centroid quality times ``nonplanar_factor`` (0.1), so that a planar patch beats a
+    non-planar one unless it is more than about ``9 * centroid_scale_m`` farther from the
+    centroid, and a scene without planar patches still ranks by centroid distance.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+
+from planners.base import (
+    Constraint,
+    Observation,
+    Planner,
+    instance_of,
+    one_of,
+    optional,
+    positive_int,
+    positive_real,
+    real_in,
+)
+from suctionkit.errors import ConfigError, DepthError
+from suctionkit.geometry import compute_frames
+from suctionkit.grasp import SuctionGrasps
+
+log = logging.getLogger(__name__)
+
+SUPPORT_INNER_FRACTION = 0.75
+"""Sectors are checked for points in the outer band of the disc, radius in [0.75 r, r]. A disc
+that overhangs an edge by more than about 0.4 r leaves a sector of this band empty; at the
+paper's camera distance (0.5-0.7 m, f = 525 px) each band sector of the 7.5 mm cup still covers
+about 5 pixels."""
+
+
+@dataclass(frozen=True, eq=False)
+class PlanarityResult:
+    """Planarity of the cup's footprint for a batch of grasps.
+
+    Attributes
+    ----------
+    rms_error_m : (N,) float64
+        RMS distance of the footprint's points from the plane; ``inf`` where unsupported.
+    num_points : (N,) int64
+        Points inside the footprint.
+    supported : (N,) bool
+        Every angular sector of the footprint's outer band holds a point and there are at least
+        ``min_points`` points.
+    """
+
+    rms_error_m: np.ndarray
+    num_points: np.ndarray
+    supported: np.ndarray
+
+
+def compute_planarity(
+    cloud: np.ndarray,
+    points: np.ndarray,
+    approaches: np.ndarray,
+    radius_m: float,
+    window_m: float,
+    num_sectors: int = 8,
+    min_points: int = 6,
+    plane: str = "approach",
+    tree=None,
+) -> PlanarityResult:
+    """Planarity of a point cloud inside the cup's footprint around each grasp.
+
+    One KD-tree query covers all grasps: neighbour pairs come back as flat index arrays and
+    every per-grasp statistic is a ``np.bincount`` over them.
+
+    Parameters
+    ----------
+    cloud : (M, 3) float64
+        Object points (same frame as the grasps), no NaNs.
+    points : (N, 3) float64
+        Grasp points.
+    approaches : (N, 3) float64
+        Unit approach directions.
+    radius_m : float
+        Footprint radius (the cup's).
+    window_m : float
+        Points farther than this along the approach axis from ``p`` are outside the footprint.
+    num_sectors : int
+        Angular sectors checked for support.
+    min_points : int
+        Fewer points than this is unsupported.
+    plane : {"approach", "fit"}
+        Plane orthogonal to the approach through the footprint's mean, or the least-squares
+        plane.
+    tree : scipy.spatial.cKDTree, optional
+        Prebuilt tree over ``cloud``.
+
+    Returns
+    -------
+    PlanarityResult
+    """
+    from scipy.spatial import cKDTree
+
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    approaches = np.asarray(approaches, dtype=np.float64).reshape(-1, 3)
+    cloud = np.asarray(cloud, dtype=np.float64).reshape(-1, 3)
+    n = len(points)
+    if n == 0 or len(cloud) == 0:
+        return PlanarityResult(np.full(n, np.inf), np.zeros(n, np.int64), np.zeros(n, bool))
+    tree = cKDTree(cloud) if tree is None else tree
+    pairs = cKDTree(points).sparse_distance_matrix(
+        tree, max_distance=float(np.hypot(radius_m, window_m)), output_type="ndarray"
+    )
+    i = pairs["i"].astype(np.int64)
+    d = cloud[pairs["j"]] - points[i]
+    v = approaches[i]
+    axial = np.einsum("ij,ij->i", d, v)
+    perp = d - axial[:, None] * v
+    rho = np.linalg.norm(perp, axis=1)
+    inside = (rho <= radius_m) & (np.abs(axial) <= window_m)
+    i, d, axial, perp, rho = i[inside], d[inside], axial[inside], perp[inside], rho[inside]
+
+    rms, count = compute_footprint_rms(i, d, axial, n, plane)
+    frames = compute_frames(approaches)
+    x = np.einsum("ij,ij->i", perp, frames[i, :, 0])
+    y = np.einsum("ij,ij->i", perp, frames[i, :, 1])
+    sector = (np.floor(np.mod(np.arctan2(y, x), 2 * np.pi) / (2 * np.pi / num_sectors))).astype(
+        np.int64
+    )
+    sector = np.clip(sector, 0, num_sectors - 1)
+    ring = rho >= SUPPORT_INNER_FRACTION * radius_m
+    occupied = np.zeros((n, num_sectors), dtype=bool)
+    occupied[i[ring], sector[ring]] = True
+    supported = occupied.all(axis=1) & (count >= min_points)
+    return PlanarityResult(np.where(supported, rms, np.inf), count, supported)
+
+
+def compute_footprint_rms(
+    index: np.ndarray, offsets: np.ndarray, axial: np.ndarray, n: int, plane: str = "approach"
+) -> tuple[np.ndarray, np.ndarray]:
+    """RMS plane error of ragged point groups given as flat arrays.
+
+    Parameters
+    ----------
+    index : (P,) int64
+        Group (grasp) of each point, in ``[0, n)``.
+    offsets : (P, 3) float64
+        Point minus its grasp point.
+    axial : (P,) float64
+        ``offsets . v`` for the grasp's approach ``v``.
+    n : int
+        Number of groups.
+    plane : {"approach", "fit"}
+        Plane orthogonal to the approach through the group's mean, or the least-squares plane
+        (smallest eigenvalue of the group's covariance, all groups in one batched ``eigvalsh``).
+
+    Returns
+    -------
+    rms : (n,) float64
+        0 for empty groups.
+    count : (n,) int64
+    """
+    count = np.bincount(index, minlength=n).astype(np.int64)
+    safe = np.maximum(count, 1)
+    if plane == "approach":
+        mean = np.bincount(index, axial, minlength=n) / safe
+        mse = np.bincount(index, axial**2, minlength=n) / safe - mean**2
+    elif plane == "fit":
+        mu = np.stack([np.bincount(index, offsets[:, k], minlength=n) for k in range(3)], 1)
+        mu /= safe[:, None]
+        outer = offsets[:, :, None] * offsets[:, None, :]
+        second = (
+            np.stack(
+                [
+                    np.bincount(index, outer[:, a, b], minlength=n)
+                    for a in range(3)
+                    for b in range(3)
+                ],
+                1,
+            ).reshape(n, 3, 3)
+            / safe[:, None, None]
+        )
+        mse = np.linalg.eigvalsh(second - mu[:, :, None] * mu[:, None, :])[:, 0]
+    else:
+        raise ConfigError(f"plane={plane!r} is invalid; use 'approach' or 'fit'")
+    return np.sqrt(np.maximum(mse, 0.0)), count
+
+
+def compute_planarity_quality(rms_error_m: np.ndarray, scale_m: float) -> np.ndarray:
+    """``1 / (1 + (rms / scale)^2)``; 0 where the error is infinite (unsupported)."""
+    rms = np.asarray(rms_error_m, dtype=np.float64)
+    with np.errstate(over="ignore", invalid="ignore"):
+        q = 1.0 / (1.0 + (rms / scale_m) ** 2)
+    return np.where(np.isfinite(rms), q, 0.0)
+
+
+def compute_centroid_quality(distance_m: np.ndarray, scale_m: float) -> np.ndarray:
+    """``1 / (1 + d / scale)``: 1 at the centroid, 0.5 at ``scale``."""
+    return 1.0 / (1.0 + np.asarray(distance_m, dtype=np.float64) / scale_m)
+
+
+def compute_planarity_centroid_quality(
+    rms_error_m, distance_m, threshold_m: float, centroid_scale_m: float, nonplanar_factor: float
+) -> np.ndarray:
+    """Centroid quality, scaled by ``nonplanar_factor`` where ``rms > threshold`` (or inf)."""
+    planar = np.asarray(rms_error_m) <= threshold_m
+    q = compute_centroid_quality(distance_m, centroid_scale_m)
+    return np.where(planar, q, nonplanar_factor * q)
+
+
+@dataclass(frozen=True, eq=False)
+class ObjectCloud:
+    """The segmented object seen in a depth image (camera frame).
+
+    Attributes
+    ----------
+    mask : (H, W) bool
+        Object pixels with valid depth.
+    points : (M, 3) float64
+        Their camera-frame points.
+    centroid : (3,) float64
+        Mean of ``points`` (NaN when empty).
+    tree : scipy.spatial.cKDTree or None
+    """
+
+    mask: np.ndarray
+    points: np.ndarray
+    centroid: np.ndarray
+    tree: object | None
+
+    @property
+    def is_empty(self) -> bool:
+        return len(self.points) == 0
+
+
+def compute_object_cloud(obs: Observation, rng: np.random.Generator | None = None) -> ObjectCloud:
+    """Segment the object (``obs.object_mask`` or :func:`suctionkit.image.segment_object`)
+    and deproject its pixels. A scene with no object pixels gives an empty cloud."""
+    from scipy.spatial import cKDTree
+
+    from suctionkit.image import segment_object
+
+    depth = obs.depth
+    mask = obs.object_mask
+    if mask is None:
+        try:
+            mask = segment_object(depth, rng=np.random.default_rng(0) if rng is None else rng)
+        except DepthError as exc:
+            log.info("no object found in the depth image: %s", exc)
+            mask = np.zeros(depth.depth_m.shape, dtype=bool)
+    mask = mask & depth.valid_mask
+    rows, cols = np.nonzero(mask)
+    pixels = np.stack([cols, rows], axis=1).astype(np.float64)
+    points = obs.intrinsics.deproject(pixels, depth.depth_m[rows, cols])
+    if len(points) == 0:
+        return ObjectCloud(mask, points.reshape(0, 3), np.full(3, np.nan), None)
+    return ObjectCloud(mask, points, points.mean(axis=0), cKDTree(points))
+
+
+class PointCloudPlanner(Planner):
+    """Shared machinery of the point-cloud baselines (not registered itself)."""
+
+    _parameter_constraints = {
+        "num_candidates": positive_int(),
+        "max_approach_angle_deg": real_in(0.0, 90.0),
+        "margin_px": Constraint(
+            lambda v: isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 0,
+            "a non-negative integer",
+        ),
+        "cup": instance_of("suctionkit.cup:SuctionCup"),
+        "window_m": optional(positive_real()),
+        "num_sectors": positive_int(),
+        "min_points": positive_int(),
+        "plane": one_of("approach", "fit"),
+        "planarity_scale_m": positive_real(),
+        "centroid_scale_m": positive_real(),
+        "planarity_threshold_m": positive_real(),
+        "nonplanar_factor": real_in(0.0, 1.0),
+    }
+
+    def _cup(self):
+        from suctionkit.cup import SuctionCup
+
+        return SuctionCup() if self.cup is None else self.cup
+
+    def _prepare(self, obs: Observation) -> ObjectCloud:
+        return compute_object_cloud(obs)
+
+    def _sample_candidates(self, obs, context: ObjectCloud, rng) -> SuctionGrasps:
+        if context.is_empty:
+            return SuctionGrasps.empty("camera")
+        from suctionkit.candidates import sample_image_grasps
+
+        return sample_image_grasps(
+            obs.depth,
+            self.num_candidates,
+            rng,
+            mask=context.mask,
+            max_approach_angle_deg=self.max_approach_angle_deg,
+            margin_px=self.margin_px,
+        )
+
+    def _planarity(self, context: ObjectCloud, grasps_camera: SuctionGrasps) -> PlanarityResult:
+        cup = self._cup()
+        return compute_planarity(
+            context.points,
+            grasps_camera.points,
+            grasps_camera.approaches,
+            radius_m=cup.radius_m,
+            window_m=cup.height_m if self.window_m is None else self.window_m,
+            num_sectors=self.num_sectors,
+            min_points=self.min_points,
+            plane=self.plane,
+            tree=context.tree,
+        )
+
+    def _centroid_distance(self, context: ObjectCloud, grasps_camera: SuctionGrasps):
+        return np.linalg.norm(grasps_camera.points - context.centroid, axis=1)
+
+    def _score(self, obs, context: ObjectCloud, grasps):
+        if context.is_empty:
+            return np.zeros(len(grasps)), {}
+        return self._score_camera(context, obs.to_frame(grasps, "camera"))
+
+    def _score_camera(self, context: ObjectCloud, grasps: SuctionGrasps):
+        raise NotImplementedError
+
+
+class PlanarityPlanner(PointCloudPlanner):
+    """Point cloud: inverse squared error from the approach plane within the cup's disc.
+
+    Parameters
+    ----------
+    num_candidates : int
+        Grasps sampled from the object pixels.
+    max_approach_angle_deg : float
+        Largest angle between a candidate's approach and the optical axis.
+    margin_px : int
+        Candidates' pixels keep this far from the image border.
+    cup : SuctionCup, optional
+        Footprint radius (and default ``window_m``); ``SuctionCup()`` when None.
+    window_m : float, optional
+        Axial half-width of the footprint; None uses the cup's cone height.
+    num_sectors, min_points : int
+        Support test (see module docstring).
+    plane : {"approach", "fit"}
+        Plane the errors are measured from.
+    planarity_scale_m : float
+        RMS error at which the quality is 0.5.
+    """
+
+    def __init__(
+        self,
+        *,
+        num_candidates: int = 200,
+        max_approach_angle_deg: float = 45.0,
+        margin_px: int = 0,
+        cup=None,
+        window_m: float | None = None,
+        num_sectors: int = 8,
+        min_points: int = 6,
+        plane: str = "approach",
+        planarity_scale_m: float = 1e-3,
+    ):
+        self.num_candidates = num_candidates
+        self.max_approach_angle_deg = max_approach_angle_deg
+        self.margin_px = margin_px
+        self.cup = cup
+        self.window_m = window_m
+        self.num_sectors = num_sectors
+        self.min_points = min_points
+        self.plane = plane
+        self.planarity_scale_m = planarity_scale_m
+
+    def _score_camera(self, context, grasps):
+        pl = self._planarity(context, grasps)
+        q = compute_planarity_quality(pl.rms_error_m, self.planarity_scale_m)
+        return q, {"planarity_rms_m": pl.rms_error_m, "num_points": pl.num_points}
+
+
+class CentroidPlanner(PointCloudPlanner):
+    """Point cloud: inverse distance to the segmented object's centroid.
+
+    Parameters
+    ----------
+    num_candidates, max_approach_angle_deg, margin_px
+        As for :class:`PlanarityPlanner`.
+    centroid_scale_m : float
+        Distance at which the quality is 0.5.
+    """
+
+    def __init__(
+        self,
+        *,
+        num_candidates: int = 200,
+        max_approach_angle_deg: float = 45.0,
+        margin_px: int = 0,
+        centroid_scale_m: float = 0.02,
+    ):
+        self.num_candidates = num_candidates
+        self.max_approach_angle_deg = max_approach_angle_deg
+        self.margin_px = margin_px
+        self.centroid_scale_m = centroid_scale_m
+
+    def _score_camera(self, context, grasps):
+        dist = self._centroid_distance(context, grasps)
+        return compute_centroid_quality(dist, self.centroid_scale_m), {"centroid_distance_m": dist}
+
+
+class PlanarityCentroidPlanner(PointCloudPlanner):
+    """Point cloud: inverse centroid distance among planar patches.
+
+    Parameters
+    ----------
+    num_candidates, max_approach_angle_deg, margin_px, cup, window_m, num_sectors, min_points, plane
+        As for :class:`PlanarityPlanner`.
+    planarity_threshold_m : float
+        Largest planarity RMS of a planar patch.
+    centroid_scale_m : float
+        Distance at which the centroid quality is 0.5.
+    nonplanar_factor : float
+        Multiplies the centroid quality of non-planar patches.
+    """
+
+    def __init__(
+        self,
+        *,
+        num_candidates: int = 200,
+        max_approach_angle_deg: float = 45.0,
+        margin_px: int = 0,
+        cup=None,
+        window_m: float | None = None,
+        num_sectors: int = 8,
+        min_points: int = 6,
+        plane: str = "approach",
+        planarity_threshold_m: float = 1e-3,
+        centroid_scale_m: float = 0.02,
+        nonplanar_factor: float = 0.1,
+    ):
+        self.num_candidates = num_candidates
+        self.max_approach_angle_deg = max_approach_angle_deg
+        self.margin_px = margin_px
+        self.cup = cup
+        self.window_m = window_m
+        self.num_sectors = num_sectors
+        self.min_points = min_points
+        self.plane = plane
+        self.planarity_threshold_m = planarity_threshold_m
+        self.centroid_scale_m = centroid_scale_m
+        self.nonplanar_factor = nonplanar_factor
+
+    def _score_camera(self, context, grasps):
+        pl = self._planarity(context, grasps)
+        dist = self._centroid_distance(context, grasps)
+        q = compute_planarity_centroid_quality(
+            pl.rms_error_m,
+            dist,
+            self.planarity_threshold_m,
+            self.centroid_scale_m,
+            self.nonplanar_factor,
+        )
+        return q, {
+            "planarity_rms_m": pl.rms_error_m,
+            "centroid_distance_m": dist,
+            "num_points": pl.num_points,
+        }
