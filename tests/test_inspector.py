@@ -18,8 +18,7 @@ class FakeSeal:
     valid: np.ndarray
     sealed: np.ndarray
     max_stretch: np.ndarray
-    reason: np.ndarray
-    reason_names: tuple
+    reason_names: list
     perimeter: np.ndarray
     rim: np.ndarray
     apex: np.ndarray
@@ -41,15 +40,14 @@ def flat_cup(n=8, k=3, r=0.0075, h=0.015, z=0.0):
     return vertices[None], rim[None], apex[None]
 
 
-def fake_seal(perimeter, rim, apex, stretch=0.0, sealed=True, reason=0):
+def fake_seal(perimeter, rim, apex, stretch=0.0, sealed=True, reason="sealed"):
     n = perimeter.shape[1]
     s = np.full((1, n), stretch)
     return FakeSeal(
         valid=np.array([True]),
         sealed=np.array([sealed]),
         max_stretch=np.array([abs(stretch)]),
-        reason=np.array([reason]),
-        reason_names=("sealed", "ray_missed", "stretch"),
+        reason_names=[reason],
         perimeter=perimeter,
         rim=rim,
         apex=apex,
@@ -194,7 +192,7 @@ def test_seal_report_names_the_verdict_reason_and_springs_over_the_limit():
     good = drawing.format_seal_report(fake_seal(perimeter, rim, apex, 0.03), 0, 0.1)
     assert "**Seals**" in good and "`sealed`" in good
     assert "3.0 % vs limit 10.0 % (within)" in good
-    bad_seal = fake_seal(perimeter, rim, apex, 0.0, sealed=False, reason=2)
+    bad_seal = fake_seal(perimeter, rim, apex, 0.0, sealed=False, reason="stretch")
     bad_seal.cone_stretch[0, :3] = 0.25
     bad_seal.max_stretch[0] = 0.25
     bad = drawing.format_seal_report(bad_seal, 0, 0.1)
@@ -202,3 +200,36 @@ def test_seal_report_names_the_verdict_reason_and_springs_over_the_limit():
     assert "25.0 % vs limit 10.0 % (over)" in bad
     assert "| cone | 25.0 % | 3 of 8 |" in bad
     assert "| perimeter | 0.0 % | 0 of 8 |" in bad
+
+
+def test_drawn_springs_reproduce_the_contact_models_stretches_on_a_curved_surface():
+    """On a cylinder's side every spring family stretches; the drawn segments, measured,
+    give back the stretches ``compute_seal`` reports (so each segment is its spring)."""
+    from suctionkit.contact import compute_seal
+    from suctionkit.cup import SuctionCup
+    from suctionkit.grasp import SuctionGrasps
+    from suctionkit.mesh import create_cylinder
+
+    cup = SuctionCup()
+    cylinder = create_cylinder(radius_m=0.008, height_m=0.1, sections=256)
+    grasps = SuctionGrasps.from_arrays([[0.008, 0.0, 0.0]], [[-1.0, 0.0, 0.0]])
+    seal = compute_seal(cylinder, grasps, cup=cup, rng=np.random.default_rng(3))
+    springs = drawing.compute_seal_springs(seal, 0)
+    lengths = np.linalg.norm(springs.points[0, :, 1] - springs.points[0, :, 0], axis=1)
+    n = cup.num_vertices
+    perim = springs.kind == 0
+    per_spring = np.bincount(springs.spring[perim], weights=lengths[perim], minlength=n)
+    measured = {
+        "perimeter": per_spring / cup.perimeter_rest_length_m - 1,
+        "flexion": lengths[springs.kind == 1] / cup.flexion_rest_length_m - 1,
+        "cone": lengths[springs.kind == 2] / cup.cone_rest_length_m - 1,
+    }
+    for name, value in measured.items():
+        reported = getattr(seal, f"{name}_stretch")[0]
+        assert np.ptp(reported) > 1e-4, name  # the surface really stretches this family
+        np.testing.assert_allclose(value, reported, atol=1e-9, err_msg=name)
+    # The colours follow: red exactly on the segments of springs beyond the limit.
+    over_limit = np.abs(springs.stretch[0]) > cup.max_stretch
+    assert 0 < over_limit.sum() < len(over_limit)
+    colors = drawing.compute_stretch_colors(springs.stretch[0], cup.max_stretch)
+    np.testing.assert_array_equal(np.all(colors == drawing.SPRING_OVER_RGB, axis=1), over_limit)

@@ -288,8 +288,10 @@ def colorize_depth(depth_m, cmap: str = "viridis", missing_rgb=(0, 0, 0)) -> np.
 
 
 def format_percent(value: float) -> str:
-    """``0.042 -> "4.2 %"``; NaN reads as "n/a"."""
-    return "n/a" if not np.isfinite(value) else f"{100.0 * value:.1f} %"
+    """``0.042 -> "4.2 %"``; NaN reads as "n/a", infinity as "inf" (a ray missed)."""
+    if np.isnan(value):
+        return "n/a"
+    return "inf" if np.isinf(value) else f"{100.0 * value:.1f} %"
 
 
 def format_seal_report(seal, index: int, limit: float) -> str:
@@ -298,8 +300,8 @@ def format_seal_report(seal, index: int, limit: float) -> str:
     Parameters
     ----------
     seal : SealResult
-        Needs ``valid``, ``sealed``, ``max_stretch``, ``reason``, ``reason_names`` and the
-        three ``*_stretch`` arrays.
+        Needs ``valid``, ``sealed``, ``max_stretch``, ``reason_names`` (one name per row) and
+        the three ``*_stretch`` arrays.
     index : int
         Which grasp of the batch.
     limit : float
@@ -309,7 +311,7 @@ def format_seal_report(seal, index: int, limit: float) -> str:
     -------
     str
     """
-    reason = str(seal.reason_names[int(seal.reason[index])])
+    reason = str(seal.reason_names[index])
     if not bool(seal.valid[index]):
         verdict = "**No seal**: invalid grasp"
     elif bool(seal.sealed[index]):
