@@ -327,8 +327,8 @@ class SimulationBackend:
 
     Attributes
     ----------
-    judge : dict
-        Overrides of ``evaluation.sim.JudgeConfig`` fields.
+    judge : tuple of (str, value)
+        Overrides of top-level ``evaluation.sim.JudgeConfig`` fields (hashable, hence items).
     intrinsics : str
         Camera preset (a ``CameraIntrinsics`` class method); the paper's camera is a Primesense.
     """
@@ -354,33 +354,31 @@ class SimulationBackend:
     def _judge_config(self):
         from evaluation.sim import JudgeConfig
 
-        return JudgeConfig(**dict(self.judge)) if self.judge else None
+        return JudgeConfig().replace(**dict(self.judge))
 
     def settle(self, obj, rng: np.random.Generator) -> np.ndarray:
+        """A random resting pose from the judge's physics (drop and settle)."""
         from evaluation.sim import settle_object
 
-        return np.asarray(settle_object(obj, rng, config=self._judge_config()), dtype=np.float64)
+        T = settle_object(obj, rng, config=self._judge_config().world)
+        return np.asarray(T, dtype=np.float64)
 
     def render(self, obj, T_world_object, camera_rng, noise_rng):
         """A noisy depth image of the object on the table and the camera pose.
 
-        The observed image keeps the renderer's object mask (the paper segments the isolated
-        object by workspace bounds) but drops its true-mesh normals, which a real sensor lacks.
+        The noisy image keeps the renderer's object mask (the paper segments the isolated
+        object by workspace bounds) but not its true-mesh normals, which a sensor lacks.
         """
         from suctionkit.camera import CameraIntrinsics, sample_camera_poses
-        from suctionkit.image import DepthImage
         from suctionkit.noise import apply_depth_noise
         from suctionkit.render import render_depth
         from suctionkit.scene import create_scene
 
         intrinsics = getattr(CameraIntrinsics, self.intrinsics)()
         T_world_camera = sample_camera_poses(1, camera_rng)[0]
-        clean = render_depth(create_scene(obj, T_world_object), intrinsics, T_world_camera)
-        noisy = apply_depth_noise(clean, noise_rng)
-        depth = DepthImage(
-            noisy.depth_m, intrinsics, T_world_camera, mask=getattr(clean, "mask", None)
-        )
-        return depth, T_world_camera
+        scene = create_scene(obj, T_world_object)
+        clean = render_depth(scene, intrinsics, T_world_camera, compute_normals=False)
+        return apply_depth_noise(clean, noise_rng), T_world_camera
 
     def observation(self, depth, obj, T_world_object, planner):
         """The planner's view: the image, plus the model and its pose for known-model planners."""

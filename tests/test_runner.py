@@ -313,3 +313,59 @@ def test_process_pool_matches_in_process_and_survives_a_dead_worker(tmp_path):
     keys = keys_in_file(tmp_path / "pool")
     assert len(keys) == len(set(keys)) == 18 and keys[: len(before)] == before
     assert strip_times(records) == strip_times(serial)
+
+
+def test_report_tables_figures_and_results(tmp_path):
+    from evaluation.report import format_results_table, paper_row_name, write_report
+
+    config = make_config(
+        protocols=("novel", "known-best", "known-random"), planners=("planarity", "picky"),
+        model_planners=("robust_wrench_resistance",), trials=4, num_mesh_grasps=30,
+        num_stable_poses=1,
+    )  # fmt: skip
+    records = run_evaluation(config, tmp_path, backend=FakeBackend())
+    results = write_report(records, tmp_path, config.to_dict())
+    novel = results["protocols"]["novel"]
+    assert novel["classes"] == ["basic", "typical"]
+    basic = novel["by_class"]["planarity"]["basic"]
+    assert basic["trials"] == 8  # 2 objects x 4 trials
+    assert basic["paper"] == {"ap": 81, "success_rate": 74}
+    assert set(novel["by_object"]["planarity"]) == {"cube", "slab", "mug"}
+    picky = novel["overall"]["picky"]
+    assert picky["reasons"].get("no_grasp", 0) == picky["trials"] - picky["attempts"]
+    # The paper's known-model numbers belong to its Adversarial objects only.
+    rwr = results["protocols"]["known-random"]["by_class"]["robust_wrench_resistance"]
+    assert rwr["typical"]["paper"] == {}
+    assert paper_row_name("robust_wrench_resistance") == "RWR"
+    assert paper_row_name("gqcnn_adv") == "GQ-CNN (ADV)"
+    json.loads((tmp_path / "results.json").read_text())
+    md = (tmp_path / "report.md").read_text()
+    assert "| planarity | " in md and "(81)" in md and "(74)" in md
+    assert "Table II" in md and "Table IV" in md and "Rank Correlation" in md
+    for protocol in ("novel", "known-best", "known-random"):
+        for kind in ("success_attempt", "precision_recall"):
+            png = tmp_path / f"{protocol}_{kind}.png"
+            assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+            assert f"]({png.name})" in md
+    table = format_results_table(results, "novel")
+    assert table.splitlines()[0].split()[:3] == ["planner", "class", "AP"]
+    assert len(table.splitlines()) == 2 + 4  # header, rule, 2 planners x 2 classes
+
+
+def test_error_trials_are_recorded_and_left_out_of_metrics(tmp_path):
+    from evaluation.report import compute_results
+
+    class BrokenSettle(FakeBackend):
+        def settle(self, obj, rng):
+            if obj.name == "mug":
+                raise ValueError("mesh is not watertight")
+            return super().settle(obj, rng)
+
+    records = run_evaluation(make_config(), tmp_path, backend=BrokenSettle())
+    errors = [r for r in records if r["reason"] == "error"]
+    assert len(errors) == 6 and all(r["object"] == "mug" for r in errors)
+    assert "not watertight" in errors[0]["error"]
+    results = compute_results(records, make_config().to_dict())
+    novel = results["protocols"]["novel"]
+    assert "typical" not in novel["by_class"]["steady"]
+    assert novel["overall"]["steady"]["trials"] == 6 and len(novel["errors"]) == 6

@@ -1,0 +1,218 @@
+"""``suctionkit evaluate``: run simulated grasp trials and write the paper's tables and figures.
+
+With no arguments: the bundled Basic, Typical and Adversarial object sets, every registered
+planner, the novel-object protocol, 2 trials per object (sized to finish within about ten minutes
+on two cores), a report in ``results/evaluate-<UTC time>``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+import time
+from pathlib import Path
+
+log = logging.getLogger(__name__)
+
+PROTOCOL_CHOICES = ("novel", "known-best", "known-random", "all")
+
+
+def _names(text: str) -> tuple[str, ...]:
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    if not names:
+        raise argparse.ArgumentTypeError(f"expected comma-separated names, got {text!r}")
+    return names
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
+    return value
+
+
+def _nonnegative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
+    return value
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from evaluation.config import DEFAULT_OBJECT_SETS, DEFAULT_TRIALS
+
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.description = __doc__
+    # Defaults are None so that --resume can tell given options from omitted ones: omitted ones
+    # are taken from the run being resumed, given ones must match it.
+    parser.add_argument(
+        "--object-sets",
+        type=_names,
+        default=None,
+        metavar="A,B",
+        help=f"object sets (basic, typical, adversarial, pybullet); default "
+        f"{','.join(DEFAULT_OBJECT_SETS)}",
+    )
+    parser.add_argument(
+        "--planners",
+        type=_names,
+        default=None,
+        metavar="A,B",
+        help="registered planner names (see `suctionkit planners`); default: every registered "
+        "planner for the novel protocol, every known-model planner for the known-model ones",
+    )
+    parser.add_argument(
+        "--protocol",
+        choices=PROTOCOL_CHOICES,
+        default=None,
+        help="novel: plan from depth images (paper Table III); known-best: best precomputed "
+        "grasp by each known-model metric (Table II); known-random: classify random reachable "
+        "grasps (Table IV); all: the three. Default novel",
+    )
+    parser.add_argument(
+        "--trials",
+        type=_positive_int,
+        default=None,
+        metavar="N",
+        help=f"trials per object (novel) or per object and stable pose (known-model); default "
+        f"{DEFAULT_TRIALS}, which runs the three bundled sets with every planner in about ten "
+        "minutes on two cores (the paper: 5 per object)",
+    )
+    parser.add_argument(
+        "--seed", type=_nonnegative_int, default=None, metavar="S", help="default 0"
+    )
+    parser.add_argument(
+        "--max-objects",
+        type=_positive_int,
+        default=None,
+        metavar="K",
+        help="use only the first K objects of each set (quick runs)",
+    )
+    parser.add_argument(
+        "--mesh-grasps",
+        type=_positive_int,
+        default=None,
+        metavar="M",
+        help="known-model protocols: grasps precomputed per object (the paper: 1000); default 200",
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="run folder (trials.jsonl, config.json, results.json, report.md, PNGs); default "
+        "results/evaluate-<UTC time>",
+    )
+    parser.add_argument(
+        "--workers", type=_positive_int, default=1, metavar="N", help="local processes (default 1)"
+    )
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the run in --out: only missing trials run; options not given are taken "
+        "from it, given ones must match it",
+    )
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+
+
+DEFAULT_MESH_GRASPS = 200
+
+
+def resolve_config(args: argparse.Namespace):
+    """The ``EvaluationConfig`` of the command line (with the saved one's values on resume)."""
+    from evaluation.config import PROTOCOLS, EvaluationConfig
+    from evaluation.runner import CONFIG_FILE
+
+    saved = None
+    if args.resume and args.out is not None and (args.out / CONFIG_FILE).exists():
+        saved = EvaluationConfig.load_json(args.out / CONFIG_FILE)
+    if args.protocol is None:
+        protocols = saved.protocols if saved else ("novel",)
+    else:
+        protocols = PROTOCOLS if args.protocol == "all" else (args.protocol,)
+    planner_names, model_planners = _resolve_planners(args.planners, protocols, saved)
+    base = saved or EvaluationConfig(num_mesh_grasps=DEFAULT_MESH_GRASPS)
+    changes = {"protocols": protocols, "planners": planner_names, "model_planners": model_planners}
+    for field, value in (
+        ("object_sets", args.object_sets),
+        ("trials", args.trials),
+        ("seed", args.seed),
+        ("max_objects", args.max_objects),
+        ("num_mesh_grasps", args.mesh_grasps),
+    ):
+        if value is not None:
+            changes[field] = value
+    data = {**base.to_dict(), **changes}
+    return EvaluationConfig.from_dict(data)
+
+
+def _resolve_planners(requested, protocols, saved):
+    """``(novel planners, model planners)``; unknown names fail with a "did you mean"."""
+    import planners
+    from planners.registry import get_spec
+
+    if requested is None and saved is not None:
+        return (
+            saved.planners if "novel" in protocols else (),
+            saved.model_planners if set(protocols) - {"novel"} else (),
+        )
+    if requested is None:
+        names = tuple(planners.available())
+        model = tuple(n for n in names if get_spec(n).requires_model)
+    else:
+        for n in requested:
+            get_spec(n)  # raises UnknownPlannerError naming close matches
+        names = model = tuple(requested)
+    return (
+        names if "novel" in protocols else (),
+        model if set(protocols) - {"novel"} else (),
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    from evaluation.report import format_results_table, write_report
+    from evaluation.runner import run_evaluation
+    from suctionkit.errors import SuctionKitError
+
+    if args.out is None:
+        if args.resume:
+            print("error: --resume needs --out DIR (the run to continue)", file=sys.stderr)
+            return 2
+        args.out = Path("results") / time.strftime("evaluate-%Y%m%d-%H%M%S", time.gmtime())
+    try:
+        config = resolve_config(args)
+        start = time.perf_counter()
+        records = run_evaluation(
+            config,
+            args.out,
+            workers=args.workers,
+            resume=args.resume,
+            progress=not args.no_progress,
+        )
+        elapsed = time.perf_counter() - start
+        results = write_report(records, args.out, config.to_dict())
+    except KeyboardInterrupt:
+        print(
+            f"\ninterrupted; the finished trials are saved. Continue with:\n"
+            f"  suctionkit evaluate --resume --out {args.out}",
+            file=sys.stderr,
+        )
+        return 130
+    except SuctionKitError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    for protocol in config.protocols:
+        print(f"\n{protocol} protocol")
+        print(format_results_table(results, protocol))
+    print(
+        f"\n{len(records)} trials in the run ({elapsed:.0f} s this time). "
+        f"Report: {args.out / 'report.md'}, metrics: {args.out / 'results.json'}"
+    )
+    return 0

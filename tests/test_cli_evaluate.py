@@ -1,0 +1,109 @@
+"""``suctionkit evaluate``: option handling, resume rules, and a tiny real evaluation end to end."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import pytest
+
+from evaluation.config import EvaluationConfig
+from suctionkit.cli import main
+
+
+def parse(argv):
+    from suctionkit.cli import evaluate
+
+    parser = argparse.ArgumentParser()
+    evaluate.add_arguments(parser)
+    return parser.parse_args(argv)
+
+
+def test_defaults_cover_every_registered_planner():
+    import planners
+    from planners.registry import get_spec
+    from suctionkit.cli.evaluate import resolve_config
+
+    config = resolve_config(parse([]))
+    assert config.protocols == ("novel",)
+    assert config.object_sets == ("basic", "typical", "adversarial")
+    assert config.trials == 2 and config.seed == 0
+    assert set(config.planners) == set(planners.available())
+    assert config.model_planners == ()
+    both = resolve_config(parse(["--protocol", "all"]))
+    assert both.protocols == ("novel", "known-best", "known-random")
+    assert both.model_planners and all(get_spec(n).requires_model for n in both.model_planners)
+    assert set(both.model_planners) < set(both.planners)
+
+
+def test_options_reach_the_config():
+    from suctionkit.cli.evaluate import resolve_config
+
+    config = resolve_config(
+        parse(["--object-sets", "adversarial", "--planners", "centroid", "--trials", "5",
+               "--seed", "3", "--max-objects", "2", "--protocol", "known-best",
+               "--mesh-grasps", "50"])
+    )  # fmt: skip
+    assert config.object_sets == ("adversarial",)
+    assert config.protocols == ("known-best",)
+    assert config.planners == () and config.model_planners == ("centroid",)
+    assert (config.trials, config.seed, config.max_objects, config.num_mesh_grasps) == (5, 3, 2, 50)
+
+
+def test_bad_options_exit_with_a_message(capsys):
+    with pytest.raises(SystemExit):
+        main(["evaluate", "--trials", "0"])
+    assert "--trials" in capsys.readouterr().err
+
+
+def test_unknown_planner_names_the_close_match(capsys, tmp_path):
+    rc = main(["evaluate", "--planners", "centriod", "--out", str(tmp_path / "run")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "centriod" in err and "centroid" in err
+
+
+def test_resume_takes_omitted_options_from_the_run_and_refuses_changed_ones(capsys, tmp_path):
+    from suctionkit.cli.evaluate import resolve_config
+
+    out = tmp_path / "run"
+    out.mkdir()
+    saved = resolve_config(parse(["--trials", "4", "--seed", "9", "--planners", "centroid"]))
+    saved.save_json(out / "config.json")
+    resumed = resolve_config(parse(["--resume", "--out", str(out)]))
+    assert resumed == saved or resumed.to_dict() == saved.to_dict()
+    (out / "trials.jsonl").write_text("")
+    rc = main(["evaluate", "--resume", "--out", str(out), "--trials", "5", "--no-progress"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "trials" in err and "saved 4, requested 5" in err
+    assert EvaluationConfig.load_json(out / "config.json").trials == 4  # left untouched
+
+
+def test_resume_needs_out(capsys):
+    assert main(["evaluate", "--resume"]) == 2
+    assert "--out" in capsys.readouterr().err
+
+
+def test_tiny_real_evaluation_end_to_end(capsys, tmp_path):
+    pytest.importorskip("evaluation.objectsets")
+    pytest.importorskip("pybullet")
+    out = tmp_path / "run"
+    argv = ["evaluate", "--object-sets", "basic", "--max-objects", "1", "--trials", "1",
+            "--planners", "centroid,spring_stretch", "--out", str(out),
+            "--no-progress"]  # fmt: skip
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "centroid" in printed and "spring_stretch" in printed and "AP %" in printed
+    records = [json.loads(line) for line in (out / "trials.jsonl").read_text().splitlines()]
+    assert sorted(r["planner"] for r in records) == ["centroid", "spring_stretch"]
+    assert records[0]["T_world_object"] == records[1]["T_world_object"]
+    assert records[0]["T_world_camera"] == records[1]["T_world_camera"]
+    assert all(r["reason"] != "error" for r in records), [r["error"] for r in records]
+    results = json.loads((out / "results.json").read_text())
+    assert set(results["protocols"]["novel"]["by_class"]) == {"centroid", "spring_stretch"}
+    md = (out / "report.md").read_text()
+    assert "Table III" in md
+    for name in ("novel_success_attempt.png", "novel_precision_recall.png"):
+        assert (out / name).stat().st_size > 1000
+    # Resuming a finished run runs nothing and rewrites the same report.
+    assert main([*argv, "--resume"]) == 0
+    assert len((out / "trials.jsonl").read_text().splitlines()) == 2
