@@ -209,3 +209,167 @@ def test_grasp_plan_top_and_empty():
     assert plan.frame == "world" and not plan.is_empty
     e = GraspPlan.empty("camera")
     assert e.is_empty and e.quality is None and len(e.top(3)) == 0
+
+
+# ----------------------------------------------------------------------------- rendered scenes
+@pytest.fixture(scope="module")
+def box_obs():
+    """A 6 x 4 x 3 cm box lying flat, seen from 0.5 m straight above at 640 x 480."""
+    from planners.testing import create_test_observation
+
+    return create_test_observation(scale=1.0)
+
+
+@pytest.fixture(scope="module")
+def sphere_obs():
+    """A 5 mm radius sphere (smaller than the 7.5 mm cup) on the table, seen from 0.3 m."""
+    from planners.testing import create_test_observation
+    from suctionkit.mesh import create_sphere
+
+    return create_test_observation(create_sphere(0.005, 3, 0.01), camera_height_m=0.3, scale=1.0)
+
+
+def _edge_distance(points_world, half_extents=(0.03, 0.02)):
+    """Distance from points on the box top (box centred on the z axis) to its nearest edge."""
+    return np.min(np.asarray(half_extents) - np.abs(points_world[:, :2]), axis=1)
+
+
+def test_planarity_on_box_top_is_one_inside_and_zero_over_the_edge(box_obs):
+    plan = planners.create("planarity", num_candidates=400).plan(box_obs, rng=1)
+    c = plan.candidates
+    assert c.frame == "world"
+    top = np.abs(c.points[:, 2] - 0.03) < 1e-3
+    assert top.mean() > 0.95  # only the top face is within 30 degrees of the optical axis
+    edge = _edge_distance(c.points[top])
+    q = c.qualities[top]
+    inside = edge > R + 0.002
+    over = edge < 0.25 * R
+    assert inside.sum() > 20 and over.sum() > 5
+    assert np.all(q[inside] > 0.99)  # a flat face: error ~ 0
+    assert np.all(q[over] == 0.0)  # the disc overhangs the edge by > 0.4 r: unsupported
+    assert plan.quality > 0.99 and _edge_distance(plan.grasp.points)[0] > 0.4 * R
+
+
+def test_planarity_centroid_picks_the_top_centre(box_obs):
+    plan = planners.create("planarity_centroid").plan(box_obs, rng=2)
+    assert plan.grasp.points[0, 2] == pytest.approx(0.03, abs=1e-3)
+    assert np.linalg.norm(plan.grasp.points[0, :2]) < 0.005
+    assert plan.grasp.approaches[0] @ [0, 0, -1] > np.cos(np.deg2rad(2))
+    # Planar candidates rank above every unsupported (edge) candidate.
+    rms = plan.details["planarity_rms_m"]
+    planar = rms <= 1e-3
+    assert planar.any() and (~planar).any()
+    assert plan.candidates.qualities[planar].min() > plan.candidates.qualities[~planar].max()
+
+
+def test_centroid_picks_the_candidate_nearest_the_visible_centroid(box_obs):
+    from planners.pointcloud import compute_object_cloud
+
+    plan = planners.create("centroid", num_candidates=50).plan(box_obs, rng=3)
+    cloud = compute_object_cloud(box_obs)
+    # The visible points are the top face: their centroid is its centre.
+    assert cloud.centroid == pytest.approx(
+        box_obs.to_frame(
+            SuctionGrasps.from_arrays([[0, 0, 0.03]], [[0, 0, -1]], frame="world"), "camera"
+        ).points[0],
+        abs=5e-4,
+    )
+    cam = box_obs.to_frame(plan.candidates, "camera")
+    dist = np.linalg.norm(cam.points - cloud.centroid, axis=1)
+    assert plan.index == int(np.argmin(dist))
+    assert plan.quality == pytest.approx(1 / (1 + dist.min() / 0.02))
+
+
+def test_point_cloud_planners_without_camera_pose_plan_in_the_camera_frame(box_obs):
+    from suctionkit.image import DepthImage
+
+    d = box_obs.depth
+    obs = Observation(DepthImage(d.depth_m, d.intrinsics, None, d.mask, d.normals_camera))
+    plan = planners.create("planarity_centroid").plan(obs, rng=2)
+    assert plan.frame == "camera" and plan.grasp.frame == "camera"
+    world = planners.create("planarity_centroid").plan(box_obs, rng=2)
+    # Same pixels sampled, same choice, expressed in the two frames.
+    assert plan.index == world.index
+    assert box_obs.to_frame(plan.grasp.with_qualities([0.0]), "world").points == pytest.approx(
+        world.grasp.points, abs=1e-9
+    )
+
+
+def test_empty_mask_gives_an_empty_plan(box_obs):
+    obs = Observation(box_obs.depth, mask=np.zeros(box_obs.depth.depth_m.shape, bool))
+    for name in ("planarity", "centroid", "planarity_centroid"):
+        plan = planners.create(name).plan(obs, rng=0)
+        assert plan.is_empty and plan.quality is None and len(plan.candidates) == 0
+
+
+def test_reachability_filter(box_obs):
+    from planners.known import compute_reachable
+
+    g = SuctionGrasps.from_arrays(
+        [
+            [0.0, 0.0, 0.03],  # top centre, seen
+            [0.0, 0.0, 0.0],  # bottom face, on the table
+            [0.0, 0.0, 0.01],  # inside the box: hidden under the top face
+            [0.0, 0.0, 0.03],  # top centre but approached sideways
+            [0.5, 0.0, 0.03],  # outside the camera's view
+        ],
+        [[0, 0, -1], [0, 0, -1], [0, 0, -1], [1, 0, 0], [0, 0, -1]],
+        frame="world",
+    )
+    keep, pixels = compute_reachable(box_obs, g, 30.0)
+    assert keep.tolist() == [True, False, False, False, False]
+    assert pixels[0] == pytest.approx([319.5, 239.5], abs=1e-6)  # straight below the camera
+    keep, _ = compute_reachable(box_obs, g, 30.0, check_visibility=False)
+    assert keep.tolist() == [True, False, True, False, True]
+
+
+def test_pc3d_picks_the_top_centre_and_rejects_edges(box_obs):
+    plan = planners.create("pc3d", num_candidates=500).plan(box_obs, rng=4)
+    c = plan.candidates
+    assert np.allclose(c.points[:, 2], 0.03, atol=1e-9)  # only the top face is reachable
+    # Ray-cast footprint: centre + 3 rings of 8 rays; on a flat face the error is 0.
+    edge = _edge_distance(c.points)
+    rms = plan.details["planarity_rms_m"]
+    assert np.all(rms[edge > R + 1e-4] < 1e-7)
+    assert np.all(np.isinf(rms[edge < R - 1e-4]))
+    assert np.linalg.norm(plan.grasp.points[0, :2]) < 0.006
+    # Centroid distance is to the centre of mass, 1.5 cm below the top face.
+    assert plan.details["centroid_distance_m"].min() >= 0.015 - 1e-9
+
+
+def test_mesh_planarity_on_a_tilted_approach_matches_the_ring_formula(box):
+    from planners.known import compute_mesh_planarity
+
+    # Approach tilted by theta on the flat top (z = 0.025) of the 10 x 10 x 5 cm box: ray k hits
+    # at axial offset ~ x_k tan(theta) where x_k = rho_k cos(phi_k) in the disc. Over the centre
+    # and 3 rings (r/3, 2r/3, r) of 8 rays: sum x^2 = 4 r^2 (1 + 4 + 9) / 9 and mean x = 0,
+    # so RMS = r tan(theta) sqrt(56 / 225) (to first order in the tilt; exact along v it is
+    # x sin(theta)/cos(theta) measured along the tilted axis, the same expression).
+    theta = np.deg2rad(8.0)
+    v = np.array([[np.sin(theta), 0.0, -np.cos(theta)]])
+    p = np.array([[0.0, 0.0, 0.025]])
+    rms = compute_mesh_planarity(box, p, v, R, H)[0]
+    assert rms == pytest.approx(R * np.tan(theta) * np.sqrt(56 / 225), rel=1e-3)
+    head_on = compute_mesh_planarity(box, p, np.array([[0.0, 0, -1]]), R, H)[0]
+    assert head_on < 1e-7
+    edge = compute_mesh_planarity(box, np.array([[0.05, 0, 0.025]]), np.array([[0.0, 0, -1]]), R, H)
+    assert np.isinf(edge[0])
+
+
+def test_spring_stretch_on_box_top_and_no_seal_on_a_small_sphere(box_obs, sphere_obs):
+    plan = planners.create("spring_stretch").plan(box_obs, rng=5)
+    edge = _edge_distance(plan.candidates.points)
+    q = plan.candidates.qualities
+    # Head-on on a flat face: no spring stretches (quality 1) when the rim is on the face.
+    assert np.allclose(q[edge > R + 1e-3], 1.0, atol=1e-4)  # float32 ray casts
+    assert np.all(q[edge < R - 1e-3] == 0.0)  # the rim overhangs the edge: no seal
+    sphere = planners.create("spring_stretch").plan(sphere_obs, rng=5)
+    assert len(sphere.candidates) > 0
+    assert np.all(sphere.candidates.qualities == 0.0)
+
+
+def test_pc3d_on_a_small_sphere_finds_nothing_planar(sphere_obs):
+    plan = planners.create("pc3d").plan(sphere_obs, rng=6)
+    assert len(plan.candidates) > 0
+    assert np.all(np.isinf(plan.details["planarity_rms_m"]))  # rays miss: sphere < cup
+    assert plan.quality <= 0.1
