@@ -1,0 +1,525 @@
+"""The judge: executes one suction grasp in pybullet and decides whether it lifts and transports.
+
+A trial (paper Sec. VII-B: success = lifted and transported to the side of the workspace):
+
+1. **plan**: an empty or degenerate grasp is ``no_grasp``.
+2. **approach**: an approach more than ``max_approach_angle_deg`` from straight down is
+   ``unreachable``; the cup and shaft, swept from a standoff along the approach to the contact,
+   must clear the table and the object's exact mesh, else ``collision``.
+3. **seal**: a dense rim and interior of rays decides the seal (:func:`compute_seal`), else
+   ``no_seal``.
+4. **lift / transport / hold**: the object is attached with a fixed constraint at the contact,
+   the tool lifts, moves sideways on a trapezoidal velocity profile and holds still. The
+   constraint's reaction is read every step and compared with the cup's limits (pull-off,
+   peel, shear, twist); the first violation is ``dropped_lifting`` (during lift) or
+   ``dropped_transport`` (during transport or hold).
+
+The model and every parameter are documented in ``docs/judge.md``. The judge never uses the
+planners' contact model.
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+from dataclasses import dataclass, field, fields, replace
+
+import numpy as np
+
+from evaluation.sim.collision import compute_cylinder_min_z, compute_cylinder_penetration
+from evaluation.sim.tool import SuctionToolConfig, compute_seal, create_cup_pattern
+from evaluation.sim.world import SimWorld, WorldConfig, pose_to_pq, pq_to_pose
+from suctionkit.errors import ConfigError, GraspError
+from suctionkit.geometry import compute_frames, exp_so3, invert_transform, make_transform
+from suctionkit.grasp import SuctionGrasps
+from suctionkit.mesh import ObjectModel
+
+log = logging.getLogger(__name__)
+
+
+class TrialReason(str, enum.Enum):
+    """Why a trial ended."""
+
+    NO_GRASP = "no_grasp"
+    UNREACHABLE = "unreachable"
+    COLLISION = "collision"
+    NO_SEAL = "no_seal"
+    DROPPED_LIFTING = "dropped_lifting"
+    DROPPED_TRANSPORT = "dropped_transport"
+    SUCCESS = "success"
+
+
+PHASES = ("plan", "approach", "seal", "lift", "transport", "hold", "done")
+"""Trial phases in order; ``TrialOutcome.phase`` is where the trial ended."""
+
+
+@dataclass(frozen=True)
+class JudgeConfig:
+    """Parameters of a simulated trial (see ``docs/judge.md`` for the source of each)."""
+
+    tool: SuctionToolConfig = field(default_factory=SuctionToolConfig)
+    """The suction tool."""
+    world: WorldConfig = field(default_factory=WorldConfig)
+    """Physics of the workspace."""
+    max_approach_angle_deg: float = 60.0
+    """Reachability: largest angle between the approach and straight down."""
+    standoff_m: float = 0.05
+    """The tool starts this far before the planned point along the approach."""
+    contact_search_m: float = 0.02
+    """Rays search this far beyond the planned point for the surface (the planned point may
+    be off the surface by perception error)."""
+    pre_settle_s: float = 0.05
+    """The object is simulated this long on the table before the grasp, so that its table
+    contacts carry its weight when the cup attaches (a pose from :func:`settle_object` does not
+    move; a pose slightly off the table drops onto it)."""
+    collision_tolerance_m: float = 5e-4
+    """Penetrations of the swept tool below this are contact noise, not collisions."""
+    lift_height_m: float = 0.10
+    lift_speed_m_s: float = 0.3
+    lift_accel_m_s2: float = 3.0
+    transport_distance_m: float = 0.30
+    transport_direction: tuple[float, float, float] = (0.0, 1.0, 0.0)
+    """World direction of the sideways move (normalised; its z component is ignored)."""
+    transport_speed_m_s: float = 1.0
+    transport_accel_m_s2: float = 3.0
+    hold_time_s: float = 0.25
+    """Time held still at the end (a release at the destination would follow)."""
+    force_filter_s: float = 0.02
+    """Width of the moving average applied to the constraint reaction before it is compared
+    with the cup's limits (the bellow does not respond to single-step solver spikes)."""
+    constraint_max_force_n: float = 1000.0
+    """Force limit of the attachment constraint (far above any cup limit)."""
+    position_noise_m: float = 0.0
+    """Standard deviation of execution error of the contact point per axis (needs ``rng``)."""
+    approach_noise_rad: float = 0.0
+    """Standard deviation of execution error of the approach direction (needs ``rng``)."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "transport_direction", tuple(self.transport_direction))
+        d = np.asarray(self.transport_direction, dtype=float)
+        checks = {
+            "max_approach_angle_deg": 0 <= self.max_approach_angle_deg <= 180,
+            "standoff_m": self.standoff_m > 0,
+            "contact_search_m": self.contact_search_m > 0,
+            "pre_settle_s": self.pre_settle_s >= 0,
+            "collision_tolerance_m": self.collision_tolerance_m >= 0,
+            "lift_height_m": self.lift_height_m >= 0,
+            "lift_speed_m_s": self.lift_speed_m_s > 0,
+            "lift_accel_m_s2": self.lift_accel_m_s2 > 0,
+            "transport_distance_m": self.transport_distance_m >= 0,
+            "transport_direction": d.shape == (3,) and np.hypot(d[0], d[1]) > 1e-9,
+            "transport_speed_m_s": self.transport_speed_m_s > 0,
+            "transport_accel_m_s2": self.transport_accel_m_s2 > 0,
+            "hold_time_s": self.hold_time_s >= 0,
+            "force_filter_s": self.force_filter_s >= 0,
+            "constraint_max_force_n": self.constraint_max_force_n > 0,
+            "position_noise_m": self.position_noise_m >= 0,
+            "approach_noise_rad": self.approach_noise_rad >= 0,
+        }
+        for name, ok in checks.items():
+            if not ok:
+                raise ConfigError(
+                    f"JudgeConfig.{name}={getattr(self, name)!r} is out of range (angles in "
+                    "[0, 180] degrees, distances and noise >= 0, speeds and accelerations > 0, "
+                    "transport_direction a 3-vector with a horizontal component)"
+                )
+
+    def replace(self, **changes) -> JudgeConfig:
+        """A copy with some fields changed; unknown names are an error."""
+        known = {f.name for f in fields(self)}
+        unknown = set(changes) - known
+        if unknown:
+            raise ConfigError(
+                f"JudgeConfig has no field(s) {sorted(unknown)}; known: {sorted(known)}"
+            )
+        return replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class TrialOutcome:
+    """The result of one simulated trial.
+
+    Attributes
+    ----------
+    success : bool
+    reason : str
+        A :class:`TrialReason` value.
+    phase : str
+        The phase the trial ended in (one of :data:`PHASES`).
+    max_pull_force_n : float
+        Largest filtered pull-off force along the cup axis during lift, transport and hold.
+    max_peel_torque_nm : float
+        Largest filtered torque about axes in the cup's plane.
+    max_shear_force_n : float
+        Largest filtered force in the cup's plane.
+    seal_details : dict
+        The seal test's measurements (see :meth:`SealCheck.details`), plus collision details.
+    sim_time_s : float
+        Simulated time of lift, transport and hold until the end of the trial.
+    max_twist_torque_nm : float
+        Largest filtered torque about the cup axis.
+    failure_mode : str
+        ``"pull"``, ``"peel"``, ``"shear"`` or ``"twist"`` for a drop, else ``""``.
+    holding_force_n : float
+        The cup's pull-off capacity used for the limits.
+    """
+
+    success: bool
+    reason: str
+    phase: str
+    max_pull_force_n: float = 0.0
+    max_peel_torque_nm: float = 0.0
+    max_shear_force_n: float = 0.0
+    seal_details: dict = field(default_factory=dict)
+    sim_time_s: float = 0.0
+    max_twist_torque_nm: float = 0.0
+    failure_mode: str = ""
+    holding_force_n: float = 0.0
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict."""
+        d = {f.name: getattr(self, f.name) for f in fields(self)}
+        d["reason"] = TrialReason(self.reason).value
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> TrialOutcome:
+        known = {f.name for f in fields(cls)}
+        unknown = set(d) - known
+        if unknown:
+            raise ConfigError(f"TrialOutcome has no field(s) {sorted(unknown)}")
+        return cls(**d)
+
+
+def compute_trapezoid_profile(
+    distance_m: float, speed_m_s: float, accel_m_s2: float, dt_s: float
+) -> np.ndarray:
+    """Positions along a rest-to-rest move with bounded speed and acceleration.
+
+    Returns
+    -------
+    s : (K,) float64
+        Distance travelled at the end of each of K steps of ``dt_s``; ``s[-1] == distance_m``.
+        Triangular when the distance is too short to reach ``speed_m_s``.
+    """
+    if distance_m <= 0:
+        return np.zeros(0)
+    v = min(speed_m_s, np.sqrt(distance_m * accel_m_s2))
+    t_acc = v / accel_m_s2
+    d_acc = 0.5 * accel_m_s2 * t_acc**2
+    t_total = 2 * t_acc + (distance_m - 2 * d_acc) / v
+    t = np.arange(1, int(np.ceil(t_total / dt_s)) + 1) * dt_s
+    t = np.minimum(t, t_total)
+    s_acc = 0.5 * accel_m_s2 * t**2
+    s_cruise = d_acc + v * (t - t_acc)
+    s_dec = distance_m - 0.5 * accel_m_s2 * (t_total - t) ** 2
+    return np.where(t < t_acc, s_acc, np.where(t < t_total - t_acc, s_cruise, s_dec))
+
+
+def compute_tool_path(start: np.ndarray, config: JudgeConfig) -> tuple[np.ndarray, np.ndarray]:
+    """The tool's contact-point positions for every step of lift, transport and hold.
+
+    Returns
+    -------
+    positions : (K, 3) float64
+    phase_index : (K,) int64
+        Index into :data:`PHASES` (3 lift, 4 transport, 5 hold) per step.
+    """
+    dt = config.world.time_step_s
+    d = np.array(config.transport_direction, dtype=float)
+    d[2] = 0.0
+    d /= np.linalg.norm(d)
+    lift = compute_trapezoid_profile(
+        config.lift_height_m, config.lift_speed_m_s, config.lift_accel_m_s2, dt
+    )
+    move = compute_trapezoid_profile(
+        config.transport_distance_m, config.transport_speed_m_s, config.transport_accel_m_s2, dt
+    )
+    n_hold = int(round(config.hold_time_s / dt))
+    top = start + np.array([0.0, 0.0, config.lift_height_m])
+    positions = np.concatenate(
+        [
+            start + lift[:, None] * np.array([0.0, 0.0, 1.0]),
+            top + move[:, None] * d,
+            np.repeat((top + config.transport_distance_m * d)[None], n_hold, axis=0),
+        ]
+    ).reshape(-1, 3)
+    phase_index = np.repeat([3, 4, 5], [len(lift), len(move), n_hold])
+    return positions, phase_index
+
+
+def compute_cup_loads(
+    reactions: np.ndarray, tool: SuctionToolConfig
+) -> tuple[np.ndarray, np.ndarray]:
+    """Loads on the cup and how much of each limit they use.
+
+    Parameters
+    ----------
+    reactions : (K, 6) float64
+        Force ``(f_x, f_y, f_z)`` and torque the cup applies to the object, in the cup frame
+        (z along the approach, into the object), at the contact point.
+    tool : SuctionToolConfig
+
+    Returns
+    -------
+    loads : (K, 4) float64
+        Pull-off force, peel torque, shear force and twist torque.
+    utilisation : (K, 4) float64
+        Each load over its limit (above 1: the cup lets go). The limits are the holding force
+        for the pull; ``peel_factor * r * N`` for peel; ``mu * N`` for shear; ``mu * r * N``
+        for twist, with ``N = F_hold + f_z`` the lip's normal force (the vacuum's hold less
+        the pull, plus any push). A load on a zero limit has infinite utilisation.
+    """
+    f, tau = reactions[:, :3], reactions[:, 3:]
+    hold = tool.holding_force_n
+    pull = np.maximum(-f[:, 2], 0.0)
+    normal = np.maximum(hold + f[:, 2], 0.0)
+    shear = np.hypot(f[:, 0], f[:, 1])
+    peel = np.hypot(tau[:, 0], tau[:, 1])
+    twist = np.abs(tau[:, 2])
+    r, mu = tool.cup_radius_m, tool.friction_coefficient
+    loads = np.stack([pull, peel, shear, twist], axis=1)
+    limits = np.stack(
+        [np.full_like(pull, hold), tool.peel_factor * r * normal, mu * normal, mu * r * normal],
+        axis=1,
+    )
+    with np.errstate(divide="ignore", invalid="ignore"):
+        utilisation = np.where(limits > 0, loads / np.where(limits > 0, limits, 1.0), np.inf)
+    return loads, np.where(loads > 0, utilisation, 0.0)
+
+
+FAILURE_MODES = ("pull", "peel", "shear", "twist")
+
+
+def _name_failure(loads: np.ndarray, utilisation: np.ndarray, tool: SuctionToolConfig) -> str:
+    """Name the cause of a drop from one step's (4,) loads and utilisations.
+
+    A pull beyond the hold leaves the lip no normal force, so every other limit is exceeded
+    too. It is then named ``"pull"`` unless the peel torque's equivalent edge force
+    ``tau / (peel_factor * r)`` is larger than the pull (the cup tips off before it is pulled
+    straight off). Otherwise the most overloaded limit names the failure.
+    """
+    if utilisation[0] > 1.0:
+        peel_force = loads[1] / (tool.peel_factor * tool.cup_radius_m)
+        return "peel" if peel_force > loads[0] else "pull"
+    return FAILURE_MODES[int(np.argmax(utilisation))]
+
+
+def _outcome(reason: TrialReason, phase: str, **kw) -> TrialOutcome:
+    return TrialOutcome(
+        success=reason is TrialReason.SUCCESS, reason=reason.value, phase=phase, **kw
+    )
+
+
+def _perturb_grasp(p, v, config: JudgeConfig, rng):
+    if config.position_noise_m == 0 and config.approach_noise_rad == 0:
+        return p, v
+    if rng is None:
+        raise ConfigError(
+            "run_trial: rng=None but JudgeConfig has execution noise "
+            f"(position_noise_m={config.position_noise_m}, "
+            f"approach_noise_rad={config.approach_noise_rad}); pass a numpy Generator"
+        )
+    p = p + rng.normal(0.0, config.position_noise_m, size=3)
+    v = exp_so3(rng.normal(0.0, config.approach_noise_rad, size=3))[0] @ v
+    return p, v / np.linalg.norm(v)
+
+
+def run_trial(
+    obj: ObjectModel,
+    T_world_object: np.ndarray,
+    grasp_world: SuctionGrasps,
+    config: JudgeConfig | None = None,
+    rng: np.random.Generator | None = None,
+) -> TrialOutcome:
+    """Execute one suction grasp on an object resting on the table and judge it.
+
+    Parameters
+    ----------
+    obj : ObjectModel
+    T_world_object : (4, 4) float64
+        The object's pose (normally from :func:`settle_object`).
+    grasp_world : SuctionGrasps
+        A batch of at most one grasp, in the ``"world"`` frame (``"object"`` is accepted and
+        transformed with ``T_world_object``). An empty batch or a degenerate row is
+        ``no_grasp``.
+    config : JudgeConfig, optional
+    rng : numpy.random.Generator, optional
+        Needed only when the config has execution noise.
+
+    Returns
+    -------
+    TrialOutcome
+
+    Raises
+    ------
+    GraspError
+        More than one grasp, or a frame other than ``"world"`` or ``"object"``.
+    """
+    config = config or JudgeConfig()
+    tool = config.tool
+    T_world_object = np.asarray(T_world_object, dtype=np.float64)
+    if grasp_world.frame == "object":
+        grasp_world = grasp_world.transformed(T_world_object, frame="world")
+    elif grasp_world.frame != "world":
+        raise GraspError(
+            f"run_trial: grasp_world.frame={grasp_world.frame!r}; use 'world' (or 'object')"
+        )
+    if len(grasp_world) > 1:
+        raise GraspError(f"run_trial judges one grasp; got a batch of {len(grasp_world)}")
+    hold = tool.holding_force_n
+    if len(grasp_world) == 0 or not grasp_world.valid[0]:
+        return _outcome(TrialReason.NO_GRASP, "plan", holding_force_n=hold)
+    p, v = _perturb_grasp(grasp_world.points[0], grasp_world.approaches[0], config, rng)
+
+    angle = float(np.degrees(np.arccos(np.clip(-v[2], -1.0, 1.0))))
+    approach_details = {"approach_angle_deg": angle}
+    if angle > config.max_approach_angle_deg:
+        return _outcome(
+            TrialReason.UNREACHABLE, "approach", seal_details=approach_details, holding_force_n=hold
+        )
+
+    with SimWorld(obj, config.world) as world:
+        world.set_object_pose(T_world_object)
+        world.step(int(round(config.pre_settle_s / config.world.time_step_s)))
+        # --- dense rays from the standoff along the approach onto the exact mesh ---------
+        frame = compute_frames(v[None])[0]
+        rim_xy, inner_xy = create_cup_pattern(tool)
+        origin = p - config.standoff_m * v
+        length = config.standoff_m + config.contact_search_m
+        xy = np.concatenate([rim_xy, inner_xy])
+        starts = origin + xy @ frame[:, :2].T
+        fraction, _ = world.cast_rays(starts, starts + length * v)
+        depths = fraction * length
+        seal = compute_seal(
+            origin[None],
+            v[None],
+            depths[None, : len(rim_xy)],
+            depths[None, len(rim_xy) :],
+            rim_xy,
+            inner_xy,
+            frame[None],
+            tool,
+        )
+        details = {**approach_details, **seal.details(0)}
+
+        # --- the swept tool must clear the table and the object --------------------------
+        hit_depths = depths[np.isfinite(depths)]
+        first = float(hit_depths.min()) if hit_depths.size else length
+        last = seal.last_contact_depth_m[0]
+        lip_depth = float(last) if seal.sealed[0] else first
+        lip = origin + lip_depth * v
+        shaft_front = lip - tool.cup_length_m * v
+        shaft_back_start = origin - (tool.cup_length_m + tool.shaft_length_m) * v
+        table_z = min(
+            compute_cylinder_min_z(origin, lip, tool.cup_body_radius_m),
+            compute_cylinder_min_z(shaft_back_start, shaft_front, tool.shaft_radius_m),
+        )
+        shaft_pen = compute_cylinder_penetration(
+            world.client, world.probe_id, shaft_back_start, shaft_front, tool.shaft_radius_m
+        )
+        cup_stop = origin + max(first - config.collision_tolerance_m * 2, 0.0) * v
+        cup_pen = (
+            compute_cylinder_penetration(
+                world.client, world.probe_id, origin, cup_stop, tool.cup_body_radius_m
+            )
+            if first > config.collision_tolerance_m * 2
+            else 0.0
+        )
+        details.update(
+            tool_min_z_m=table_z, shaft_penetration_m=shaft_pen, cup_penetration_m=cup_pen
+        )
+        tol = config.collision_tolerance_m
+        if table_z < -tol or shaft_pen > tol or cup_pen > tol:
+            return _outcome(
+                TrialReason.COLLISION, "approach", seal_details=details, holding_force_n=hold
+            )
+        if not seal.sealed[0]:
+            return _outcome(TrialReason.NO_SEAL, "seal", seal_details=details, holding_force_n=hold)
+
+        return _execute_lift(world, seal.contact_points[0], frame, config, details)
+
+
+def _execute_lift(world: SimWorld, contact: np.ndarray, frame: np.ndarray, config, details):
+    """Attach at ``contact`` with the cup frame ``frame``, then lift, transport and hold."""
+    import pybullet
+
+    c = world.client
+    tool = config.tool
+    T_world_cup = make_transform(frame, contact)
+    pos, quat = c.getBasePositionAndOrientation(world.object_id)
+    T_inertial_cup = invert_transform(pq_to_pose(pos, quat)) @ T_world_cup
+    parent_pos, parent_quat = pose_to_pq(T_inertial_cup)
+    child_pos, child_quat = pose_to_pq(T_world_cup)
+    cid = c.createConstraint(
+        world.object_id,
+        -1,
+        -1,
+        -1,
+        pybullet.JOINT_FIXED,
+        [0.0, 0.0, 0.0],
+        parentFramePosition=parent_pos,
+        childFramePosition=child_pos,
+        parentFrameOrientation=parent_quat,
+        childFrameOrientation=child_quat,
+    )
+    c.changeConstraint(cid, maxForce=config.constraint_max_force_n)
+    path, phase_index = compute_tool_path(contact, config)
+    dt = config.world.time_step_s
+    window = max(1, int(round(config.force_filter_s / dt)))
+    raw = np.zeros((len(path), 6))
+    maxima = np.zeros(4)
+    end_phase, reason, mode, steps = "done", TrialReason.SUCCESS, "", len(path)
+    first_free = None
+    for k in range(len(path)):
+        c.changeConstraint(
+            cid,
+            jointChildPivot=path[k].tolist(),
+            jointChildFrameOrientation=child_quat,
+            maxForce=config.constraint_max_force_n,
+        )
+        c.stepSimulation()
+        state = np.asarray(c.getConstraintState(cid), dtype=np.float64)
+        # pybullet reports the force on the object along world axes and the torque about the
+        # contact along the parent (cup) frame's axes; bring the force into the cup frame.
+        raw[k, :3] = frame.T @ state[:3]
+        raw[k, 3:] = state[3:]
+        if first_free is None:
+            # While the table still supports the object, cup and table share its load in a
+            # statically indeterminate way; the compliant bellow carries it only once the
+            # object hangs free, so loads are judged from lift-off on.
+            if c.getContactPoints(world.object_id, world.plane_id):
+                continue
+            first_free = k
+        filtered = raw[max(first_free, k - window + 1) : k + 1].mean(axis=0, keepdims=True)
+        loads, utilisation = compute_cup_loads(filtered, tool)
+        maxima = np.maximum(maxima, loads[0])
+        if np.any(utilisation[0] > 1.0):
+            phase = PHASES[phase_index[k]]
+            end_phase = phase
+            reason = (
+                TrialReason.DROPPED_LIFTING if phase == "lift" else TrialReason.DROPPED_TRANSPORT
+            )
+            mode = _name_failure(loads[0], utilisation[0], tool)
+            steps = k + 1
+            break
+    c.removeConstraint(cid)
+    details = {
+        **details,
+        "failure_step": steps if reason is not TrialReason.SUCCESS else None,
+        "lift_off_step": first_free,
+    }
+    if first_free is None:
+        log.warning("%s never left the table during the trial", world.obj.name)
+    return _outcome(
+        reason,
+        end_phase,
+        max_pull_force_n=float(maxima[0]),
+        max_peel_torque_nm=float(maxima[1]),
+        max_shear_force_n=float(maxima[2]),
+        max_twist_torque_nm=float(maxima[3]),
+        seal_details=details,
+        sim_time_s=steps * dt,
+        failure_mode=mode,
+        holding_force_n=tool.holding_force_n,
+    )

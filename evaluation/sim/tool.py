@@ -1,0 +1,345 @@
+"""The simulated suction tool: a bellow cup on a shaft, its dense seal test and holding limits.
+
+This is the judge's own model of the paper's hardware (a 15 mm single-bellow silicone cup on a
+VM5-NC-class vacuum generator, paper Sec. VII-B). It shares no code with the planners' spring
+model (``suctionkit.contact``): the seal is decided from a dense rim and interior of ray hits on
+the exact mesh, with tolerances of a physical lip and bellow, and the holding limits from the
+vacuum pressure, the generator's payload and the lip's friction.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields, replace
+
+import numpy as np
+
+from suctionkit.constants import GRAVITY_M_S2
+from suctionkit.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class SuctionToolConfig:
+    """Geometry, compliance and holding capacity of the simulated suction tool.
+
+    Defaults model the paper's hardware; ``docs/judge.md`` gives the reasoning for each value.
+
+    Examples
+    --------
+    >>> tool = SuctionToolConfig()
+    >>> round(tool.holding_force_n, 2)  # capped by the 0.9 kg payload
+    8.83
+    """
+
+    cup_radius_m: float = 0.0075
+    """Radius of the lip's sealing circle (15 mm diameter cup, paper Sec. VII-B)."""
+    cup_body_radius_m: float = 0.009
+    """Outer radius of the cup and bellow body, swept for collisions (lip wall ~1.5 mm)."""
+    cup_length_m: float = 0.02
+    """Length of cup and bellow from the lip to the fitting on the shaft."""
+    shaft_radius_m: float = 0.01
+    """Radius of the tool body behind the cup (a 20 mm diameter shaft)."""
+    shaft_length_m: float = 0.10
+    """Length of the tool body behind the cup that must clear the object and table."""
+    bellow_travel_m: float = 0.004
+    """How far the bellow can compress along its axis: the largest spread of rim contact depths
+    along the approach that the lip can close onto."""
+    max_surface_angle_deg: float = 15.0
+    """Largest angle between the cup axis and the normal of the rim's best-fit plane (the
+    bellow's angle compensation)."""
+    lip_conform_m: float = 0.001
+    """Largest deviation of any rim point from the rim's best-fit plane that the soft lip can
+    follow (a saddle, a ridge, a curved surface)."""
+    max_inner_protrusion_m: float = 0.004
+    """Surface inside the ring may rise this far above the rim plane into the cup's interior."""
+    max_inner_gap_m: float = 0.005
+    """Surface inside the ring lying farther than this behind the rim plane counts as a hole
+    (an opening the vacuum leaks through)."""
+    num_rim_points: int = 72
+    """Rays on the sealing circle (every 5 degrees: an arc of 0.65 mm between rays)."""
+    inner_ring_fractions: tuple[float, ...] = (0.25, 0.5, 0.75)
+    """Radii of the inner rings of rays, as fractions of the cup radius (plus one centre ray)."""
+    vacuum_pressure_pa: float = 70_000.0
+    """Pressure difference the generator holds under the cup (VM5-NC class: 0.6-0.8 bar)."""
+    payload_kg: float = 0.9
+    """Rated payload of the vacuum system (paper Sec. VII-B: about 0.9 kg); the holding force
+    is capped at ``payload_kg * g``."""
+    friction_coefficient: float = 0.5
+    """Coulomb friction between the silicone lip and the object (the paper's mean mu)."""
+    peel_factor: float = 1.0
+    """Peel capacity as a fraction of the rigid-ring tipping moment ``r * (F_hold + f_z)``."""
+
+    def __post_init__(self) -> None:
+        fractions = tuple(self.inner_ring_fractions)
+        object.__setattr__(self, "inner_ring_fractions", fractions)
+        checks = {
+            "cup_radius_m": self.cup_radius_m > 0,
+            "cup_body_radius_m": self.cup_body_radius_m >= self.cup_radius_m,
+            "cup_length_m": self.cup_length_m > 0,
+            "shaft_radius_m": self.shaft_radius_m > 0,
+            "shaft_length_m": self.shaft_length_m >= 0,
+            "bellow_travel_m": self.bellow_travel_m >= 0,
+            "max_surface_angle_deg": 0 <= self.max_surface_angle_deg < 90,
+            "lip_conform_m": self.lip_conform_m >= 0,
+            "max_inner_protrusion_m": self.max_inner_protrusion_m >= 0,
+            "max_inner_gap_m": self.max_inner_gap_m >= 0,
+            "num_rim_points": int(self.num_rim_points) == self.num_rim_points
+            and self.num_rim_points >= 8,
+            "inner_ring_fractions": all(0 < f < 1 for f in fractions),
+            "vacuum_pressure_pa": 0 < self.vacuum_pressure_pa <= 101_325,
+            "payload_kg": self.payload_kg > 0,
+            "friction_coefficient": self.friction_coefficient >= 0,
+            "peel_factor": self.peel_factor > 0,
+        }
+        for name, ok in checks.items():
+            if not ok:
+                raise ConfigError(
+                    f"SuctionToolConfig.{name}={getattr(self, name)!r} is out of range "
+                    "(lengths > 0, cup_body_radius_m >= cup_radius_m, angle in [0, 90), "
+                    "num_rim_points integer >= 8, ring fractions in (0, 1), pressure in "
+                    "(0, 101325] Pa)"
+                )
+
+    @property
+    def cup_area_m2(self) -> float:
+        return float(np.pi * self.cup_radius_m**2)
+
+    @property
+    def suction_force_n(self) -> float:
+        """Pressure times cup area (about 12 N at 0.7 bar for a 15 mm cup)."""
+        return self.vacuum_pressure_pa * self.cup_area_m2
+
+    @property
+    def holding_force_n(self) -> float:
+        """Largest pull-off force the cup resists: suction force capped by the payload."""
+        return float(min(self.suction_force_n, self.payload_kg * GRAVITY_M_S2))
+
+    def replace(self, **changes) -> SuctionToolConfig:
+        """A copy with some fields changed; unknown names are an error."""
+        known = {f.name for f in fields(self)}
+        unknown = set(changes) - known
+        if unknown:
+            raise ConfigError(
+                f"SuctionToolConfig has no field(s) {sorted(unknown)}; known: {sorted(known)}"
+            )
+        return replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["inner_ring_fractions"] = list(self.inner_ring_fractions)
+        return d
+
+
+def create_cup_pattern(tool: SuctionToolConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Ray footprints of the rim and the ring's interior in the cup frame's xy plane.
+
+    Returns
+    -------
+    rim_xy : (R, 2) float64
+        ``num_rim_points`` points on the sealing circle.
+    inner_xy : (I, 2) float64
+        The centre and rings at ``inner_ring_fractions`` of the radius, with points spaced
+        like the rim's (at least 6 per ring).
+    """
+    r = tool.cup_radius_m
+    theta = np.linspace(0.0, 2.0 * np.pi, tool.num_rim_points, endpoint=False)
+    rim_xy = r * np.stack([np.cos(theta), np.sin(theta)], axis=1)
+    rings = [np.zeros((1, 2))]
+    for k, f in enumerate(tool.inner_ring_fractions):
+        n = max(6, int(round(tool.num_rim_points * f)))
+        # Stagger successive rings so that rays do not line up radially.
+        t = (np.arange(n) + 0.5 * (k % 2)) * (2.0 * np.pi / n)
+        rings.append(f * r * np.stack([np.cos(t), np.sin(t)], axis=1))
+    return rim_xy, np.concatenate(rings)
+
+
+SEAL_REASONS = (
+    "sealed",
+    "missed_object",
+    "rim_miss",
+    "hole",
+    "tilt",
+    "depth_range",
+    "rim_not_planar",
+    "protrusion",
+)
+"""Seal verdicts, in the order they are tested (the first failing one is reported)."""
+
+
+@dataclass(frozen=True, eq=False)
+class SealCheck:
+    """The dense seal test for a batch of N cup placements.
+
+    Attributes
+    ----------
+    sealed : (N,) bool
+    reason : (N,) str
+        One of :data:`SEAL_REASONS`.
+    contact_points : (N, 3) float64
+        Where the approach line meets the rim's best-fit plane (NaN without one).
+    plane_normals : (N, 3) float64
+        Unit normal of the rim plane, pointing back toward the tool (NaN without one).
+    rim_hit_fraction, inner_hit_fraction : (N,) float64
+    tilt_deg : (N,) float64
+        Angle between the cup axis and the rim plane's normal.
+    depth_range_m : (N,) float64
+        Spread of rim contact depths along the approach.
+    plane_deviation_m : (N,) float64
+        Largest distance of a rim point from the best-fit plane.
+    inner_protrusion_m, inner_gap_m : (N,) float64
+        Largest rise of the interior above, and drop below, the rim plane (missed interior
+        rays count as an infinite gap).
+    first_contact_depth_m, last_contact_depth_m : (N,) float64
+        Depth along the approach (from the ray origins) of the first and the last rim point
+        to touch; NaN where no rim ray hit.
+    """
+
+    sealed: np.ndarray
+    reason: np.ndarray
+    contact_points: np.ndarray
+    plane_normals: np.ndarray
+    rim_hit_fraction: np.ndarray
+    inner_hit_fraction: np.ndarray
+    tilt_deg: np.ndarray
+    depth_range_m: np.ndarray
+    plane_deviation_m: np.ndarray
+    inner_protrusion_m: np.ndarray
+    inner_gap_m: np.ndarray
+    first_contact_depth_m: np.ndarray
+    last_contact_depth_m: np.ndarray
+
+    def details(self, i: int = 0) -> dict:
+        """Row ``i`` as a JSON-ready dict (NaN and inf become None)."""
+
+        def clean(x):
+            x = float(x)
+            return x if np.isfinite(x) else None
+
+        out = {"sealed": bool(self.sealed[i]), "reason": str(self.reason[i])}
+        for name in (
+            "rim_hit_fraction",
+            "inner_hit_fraction",
+            "tilt_deg",
+            "depth_range_m",
+            "plane_deviation_m",
+            "inner_protrusion_m",
+            "inner_gap_m",
+            "first_contact_depth_m",
+            "last_contact_depth_m",
+        ):
+            out[name] = clean(getattr(self, name)[i])
+        out["contact_point"] = [clean(x) for x in self.contact_points[i]]
+        out["plane_normal"] = [clean(x) for x in self.plane_normals[i]]
+        return out
+
+
+def compute_seal(
+    origins: np.ndarray,
+    approaches: np.ndarray,
+    rim_depths: np.ndarray,
+    inner_depths: np.ndarray,
+    rim_xy: np.ndarray,
+    inner_xy: np.ndarray,
+    frames: np.ndarray,
+    tool: SuctionToolConfig,
+) -> SealCheck:
+    """Decide whether the lip seals, from the depths at which the rays hit the surface.
+
+    Every ray ``k`` of placement ``n`` starts at ``origins[n] + frames[n] @ (xy_k, 0)`` and runs
+    along ``approaches[n]``; its depth is the distance travelled to the first hit (``inf`` for a
+    miss). The cup seals iff every rim ray hits; every interior ray hits; the rim's best-fit
+    plane is within ``max_surface_angle_deg`` of facing the cup; the rim depths spread by at
+    most ``bellow_travel_m``; no rim point leaves the plane by more than ``lip_conform_m``; and
+    the interior neither rises more than ``max_inner_protrusion_m`` into the cup nor drops more
+    than ``max_inner_gap_m`` behind the plane.
+
+    Parameters
+    ----------
+    origins : (N, 3) float64
+        Ray origin of the cup centre, on the approach line.
+    approaches : (N, 3) float64
+        Unit approach directions.
+    rim_depths : (N, R) float64
+    inner_depths : (N, I) float64
+    rim_xy : (R, 2) float64
+    inner_xy : (I, 2) float64
+    frames : (N, 3, 3) float64
+        Cup frames (columns x, y, z = approach).
+    tool : SuctionToolConfig
+
+    Returns
+    -------
+    SealCheck
+    """
+    n = len(origins)
+    v = approaches[:, None, :]
+
+    def to_points(xy, depths):
+        lateral = np.einsum("nij,kj->nki", frames[:, :, :2], xy)
+        return (
+            origins[:, None, :]
+            + lateral
+            + np.where(np.isfinite(depths), depths, 0.0)[..., None] * v
+        )
+
+    rim_hit = np.isfinite(rim_depths)
+    inner_hit = np.isfinite(inner_depths)
+    rim_pts = to_points(rim_xy, rim_depths)
+    inner_pts = to_points(inner_xy, inner_depths)
+    all_rim = rim_hit.all(axis=1)
+
+    with np.errstate(invalid="ignore"):
+        any_rim = rim_hit.any(axis=1)
+        first = np.where(any_rim, np.min(np.where(rim_hit, rim_depths, np.inf), axis=1), np.nan)
+        last = np.where(any_rim, np.max(np.where(rim_hit, rim_depths, -np.inf), axis=1), np.nan)
+    depth_range = last - first
+
+    # Best-fit plane of the rim (only meaningful where every rim ray hit).
+    centroid = rim_pts.mean(axis=1)
+    _, _, vt = np.linalg.svd(rim_pts - centroid[:, None, :])
+    normal = vt[:, 2, :]
+    normal = np.where(np.sum(normal * approaches, axis=1, keepdims=True) > 0, -normal, normal)
+    cos_tilt = np.clip(-np.sum(normal * approaches, axis=1), -1.0, 1.0)
+    tilt_deg = np.degrees(np.arccos(cos_tilt))
+    deviation = np.abs(np.einsum("nkj,nj->nk", rim_pts - centroid[:, None, :], normal)).max(axis=1)
+    height = np.einsum("nkj,nj->nk", inner_pts - centroid[:, None, :], normal)
+    protrusion = np.where(inner_hit, height, -np.inf).max(axis=1)
+    gap = np.where(inner_hit, -height, np.inf).max(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.sum((centroid - origins) * normal, axis=1) / np.sum(approaches * normal, axis=1)
+    contact = origins + t[:, None] * approaches
+
+    failures = np.stack(
+        [
+            ~(any_rim | inner_hit.any(axis=1)),
+            ~all_rim,
+            ~inner_hit.all(axis=1),
+            tilt_deg > tool.max_surface_angle_deg,
+            depth_range > tool.bellow_travel_m,
+            deviation > tool.lip_conform_m,
+            protrusion > tool.max_inner_protrusion_m,
+        ],
+        axis=1,
+    )
+    # A finite gap that is too deep is a hole as well (reported with the missed rays).
+    failures[:, 2] |= gap > tool.max_inner_gap_m
+    sealed = ~failures.any(axis=1)
+    first_fail = np.argmax(failures, axis=1)
+    reason = np.where(sealed, SEAL_REASONS[0], np.asarray(SEAL_REASONS[1:])[first_fail])
+
+    invalid_plane = ~all_rim
+    nan3 = np.full((n, 3), np.nan)
+    return SealCheck(
+        sealed=sealed,
+        reason=reason,
+        contact_points=np.where(invalid_plane[:, None], nan3, contact),
+        plane_normals=np.where(invalid_plane[:, None], nan3, normal),
+        rim_hit_fraction=rim_hit.mean(axis=1),
+        inner_hit_fraction=inner_hit.mean(axis=1),
+        tilt_deg=np.where(invalid_plane, np.nan, tilt_deg),
+        depth_range_m=depth_range,
+        plane_deviation_m=np.where(invalid_plane, np.nan, deviation),
+        inner_protrusion_m=np.where(invalid_plane, np.nan, protrusion),
+        inner_gap_m=np.where(invalid_plane, np.nan, gap),
+        first_contact_depth_m=first,
+        last_contact_depth_m=last,
+    )
