@@ -30,7 +30,12 @@ DEPTH_SUFFIXES = (".npy", ".png", ".tif", ".tiff", ".exr")
 
 def _check_units_m(depth: np.ndarray, name: str) -> None:
     """Raise if a metre depth image looks like millimetres (its median valid depth > 20 m)."""
-    valid = depth[np.isfinite(depth) & (depth > 0)]
+    # The median of a strided subsample is enough to tell metres from millimetres.
+    step = max(1, int(np.sqrt(depth.size / 20000)))
+    sub = depth[::step, ::step] if depth.ndim == 2 else depth
+    valid = sub[np.isfinite(sub) & (sub > 0)]
+    if valid.size == 0:
+        valid = depth[np.isfinite(depth) & (depth > 0)]
     if valid.size and float(np.median(valid)) > MAX_DEPTH_M:
         raise DepthError(
             f"{name}: median depth {float(np.median(valid)):.1f} looks like millimetres, but "
@@ -245,6 +250,23 @@ class DepthImage:
                     f"DepthImage.normals_camera has shape {normals.shape}, expected {shape + (3,)}"
                 )
             object.__setattr__(self, "normals_camera", normals)
+
+    @classmethod
+    def _from_trusted(
+        cls, depth_m, intrinsics, T_world_camera=None, mask=None, normals_camera=None
+    ) -> DepthImage:
+        """Build without validation from arrays the library just produced in the right form
+        (float32 depth of the intrinsics' shape, float64 pose, bool mask, float32 normals)."""
+        im = object.__new__(cls)
+        for name, value in (
+            ("depth_m", depth_m),
+            ("intrinsics", intrinsics),
+            ("T_world_camera", T_world_camera),
+            ("mask", mask),
+            ("normals_camera", normals_camera),
+        ):
+            object.__setattr__(im, name, value)
+        return im
 
     @property
     def shape(self) -> tuple[int, int]:

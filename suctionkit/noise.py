@@ -1,0 +1,192 @@
+"""The paper's depth sensor noise model (Appendix V, after Dex-Net 2.0).
+
+``y = alpha * y_hat + eps`` with ``alpha ~ Gamma(shape=1000, scale=0.001)`` (one draw per image,
+mean 1, std about 3 %) and ``eps`` a zero-mean spatially correlated Gaussian field with
+``sigma = 0.005`` m.
+
+The Gaussian process is approximated as the authors' code does: i.i.d. Gaussian samples on a
+grid ``gp_rescale_factor`` times coarser than the image, upsampled bicubically (OpenCV). This is a
+smooth field whose correlation falls to about zero at a lag of twice the grid spacing; the
+authors' training configuration (GQCNN-3.0, on 32 x 32 thumbnails) uses a factor of 4. Bicubic
+interpolation lowers the variance between grid nodes; with ``gp_preserve_std`` (default) each
+pixel is rescaled by its exact interpolation-weight norm so every pixel has standard deviation
+``gp_sigma_m``, as the paper's model states (the authors' code skips this, so its pixels range
+between about 0.6 and 1 sigma). Missing pixels (0 or NaN) stay missing.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, fields, replace
+from functools import lru_cache
+
+import numpy as np
+
+from suctionkit.errors import ConfigError
+from suctionkit.image import DepthImage, validate_depth
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class DepthNoise:
+    """Parameters of the depth noise model; defaults are the paper's (Appendix V).
+
+    Examples
+    --------
+    >>> DepthNoise().gamma_mean
+    1.0
+    >>> quiet = DepthNoise(gp_enabled=False)
+    """
+
+    gamma_shape: float = 1000.0
+    """Shape k of the multiplicative Gamma noise alpha (paper)."""
+    gamma_scale: float = 0.001
+    """Scale theta of alpha; k * theta = 1 keeps depth unbiased (paper)."""
+    gp_sigma_m: float = 0.005
+    """Standard deviation of the additive correlated noise eps, metres (paper)."""
+    gp_rescale_factor: float = 4.0
+    """Spacing, in pixels, of the coarse grid of i.i.d. samples that is upsampled bicubically
+    to approximate the Gaussian process (authors' GQCNN-3.0 training config: 4)."""
+    gp_preserve_std: bool = True
+    """Rescale the upsampled field so every pixel has std ``gp_sigma_m`` exactly."""
+    gamma_enabled: bool = True
+    gp_enabled: bool = True
+
+    def __post_init__(self) -> None:
+        checks = {
+            "gamma_shape": self.gamma_shape > 0,
+            "gamma_scale": self.gamma_scale > 0,
+            "gp_sigma_m": self.gp_sigma_m >= 0,
+            "gp_rescale_factor": self.gp_rescale_factor >= 1,
+        }
+        for name, ok in checks.items():
+            value = getattr(self, name)
+            if not (ok and np.isfinite(value)):
+                raise ConfigError(
+                    f"DepthNoise.{name}={value!r} is out of range (gamma parameters > 0, "
+                    "gp_sigma_m >= 0, gp_rescale_factor >= 1)"
+                )
+        if self.gp_sigma_m > 0.1:
+            raise ConfigError(
+                f"DepthNoise.gp_sigma_m={self.gp_sigma_m!r} m is implausibly large; it is in "
+                "metres (the paper's value is 0.005)"
+            )
+
+    @property
+    def gamma_mean(self) -> float:
+        return self.gamma_shape * self.gamma_scale
+
+    @property
+    def gamma_std(self) -> float:
+        return float(np.sqrt(self.gamma_shape) * self.gamma_scale)
+
+    def replace(self, **changes) -> DepthNoise:
+        known = {f.name for f in fields(self)}
+        unknown = set(changes) - known
+        if unknown:
+            raise ConfigError(
+                f"DepthNoise has no field(s) {sorted(unknown)}; known: {sorted(known)}"
+            )
+        return replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> DepthNoise:
+        return cls().replace(**data)
+
+
+def _coarse_shape(shape: tuple[int, int], factor: float) -> tuple[int, int]:
+    return max(int(shape[0] / factor), 1), max(int(shape[1] / factor), 1)
+
+
+@lru_cache(maxsize=32)
+def _interp_std(shape: tuple[int, int], coarse: tuple[int, int]) -> np.ndarray:
+    """(H, W) float32 std of a bicubically upsampled unit-variance white field, per pixel.
+
+    The resize is separable and linear, ``U = U_y (x) U_x``, so the variance at (i, j) is
+    ``sum_k U_y[i, k]^2 * sum_l U_x[j, l]^2``; each factor comes from resizing an identity.
+    """
+    import cv2
+
+    H, W = shape
+    h, w = coarse
+    Ux = cv2.resize(np.eye(w, dtype=np.float64), (W, w), interpolation=cv2.INTER_CUBIC)  # (w, W)
+    Uy = cv2.resize(np.eye(h, dtype=np.float64), (h, H), interpolation=cv2.INTER_CUBIC)  # (H, h)
+    var = np.outer(np.sum(Uy**2, axis=1), np.sum(Ux**2, axis=0))
+    std = np.sqrt(var).astype(np.float32)
+    std.setflags(write=False)
+    return std
+
+
+def sample_gp_noise(
+    shape: tuple[int, int], rng: np.random.Generator, noise: DepthNoise = DepthNoise()
+) -> np.ndarray:
+    """One draw of the correlated additive noise field eps.
+
+    Parameters
+    ----------
+    shape : (H, W)
+    rng : numpy.random.Generator
+    noise : DepthNoise
+
+    Returns
+    -------
+    eps : (H, W) float32, metres
+    """
+    import cv2
+
+    H, W = int(shape[0]), int(shape[1])
+    coarse = _coarse_shape((H, W), noise.gp_rescale_factor)
+    field = rng.standard_normal(coarse, dtype=np.float32)
+    if coarse == (H, W):
+        return field * np.float32(noise.gp_sigma_m)
+    up = cv2.resize(field, (W, H), interpolation=cv2.INTER_CUBIC)
+    if noise.gp_preserve_std:
+        up /= _interp_std((H, W), coarse)
+    up *= np.float32(noise.gp_sigma_m)
+    return up
+
+
+def apply_depth_noise(depth, rng: np.random.Generator, noise: DepthNoise = DepthNoise()):
+    """Noisy copy of a depth image: ``y = alpha * y_hat + eps`` on valid pixels.
+
+    Parameters
+    ----------
+    depth : DepthImage or (H, W) array
+        Clean depth in metres; 0 or NaN pixels stay as they are.
+    rng : numpy.random.Generator
+    noise : DepthNoise
+
+    Returns
+    -------
+    DepthImage or (H, W) float32
+        Same type as the input. A DepthImage keeps its camera and mask; rendered normals are
+        dropped (they describe the clean surface). Pixels the noise would push to depth <= 0
+        become missing (0).
+    """
+    if isinstance(depth, DepthImage):
+        noisy = _apply(depth.depth_m, rng, noise)
+        return DepthImage._from_trusted(noisy, depth.intrinsics, depth.T_world_camera, depth.mask)
+    return _apply(validate_depth(depth, "apply_depth_noise depth"), rng, noise)
+
+
+def _apply(y: np.ndarray, rng: np.random.Generator, noise: DepthNoise) -> np.ndarray:
+    if not isinstance(noise, DepthNoise):
+        raise ConfigError(f"noise must be a DepthNoise, got {type(noise)}")
+    valid = np.isfinite(y) & (y > 0)
+    out = y.copy()
+    if noise.gamma_enabled:
+        alpha = np.float32(rng.gamma(noise.gamma_shape, noise.gamma_scale))
+        out *= alpha
+    if noise.gp_enabled and noise.gp_sigma_m > 0:
+        out += sample_gp_noise(y.shape, rng, noise)
+    if not valid.all():
+        out = np.where(valid, out, y)
+    pushed = valid & ~(out > 0)
+    if pushed.any():
+        log.debug("apply_depth_noise: %d pixels pushed to depth <= 0 become missing", pushed.sum())
+        out[pushed] = 0.0
+    return out.astype(np.float32, copy=False)
