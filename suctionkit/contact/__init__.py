@@ -8,11 +8,21 @@
 
 from suctionkit.contact.sampling import sample_surface_grasps
 from suctionkit.contact.seal import SealReason, SealResult, compute_cup_rays, compute_seal
+from suctionkit.contact.wrench import (
+    WrenchResult,
+    compute_grasp_maps,
+    compute_gravity_wrench,
+    compute_wrench_resistance,
+)
 
 __all__ = [
     "SealReason",
     "SealResult",
+    "WrenchResult",
     "compute_cup_rays",
+    "compute_grasp_maps",
+    "compute_gravity_wrench",
     "compute_seal",
+    "compute_wrench_resistance",
     "sample_surface_grasps",
 ]
