@@ -20,6 +20,11 @@ drawn uniformly from the reachable precomputed grasps and score each metric's pr
 IV, Fig. 8)."""
 
 DEFAULT_OBJECT_SETS = ("basic", "typical", "adversarial")
+DEFAULT_DEPTH_NOISE = {"gamma_enabled": False}
+"""The evaluation sensor: the paper's noise model without its multiplicative Gamma term."""
+DEPTH_NOISE_PRESETS = {"gp": DEFAULT_DEPTH_NOISE, "paper": {}, "none": {"gamma_enabled": False,
+                       "gp_enabled": False}}  # fmt: skip
+"""Named sensor models: ``gp`` (default), ``paper`` (the full training model), ``none``."""
 DEFAULT_TRIALS = 2
 """Default trials per object (novel) or per object and stable pose (known-model protocols)."""
 
@@ -48,7 +53,14 @@ class EvaluationConfig:
     planner_params : dict
         ``{planner name: {keyword: value}}`` passed to ``planners.create``.
     judge : dict
-        Overrides of the simulated judge's ``JudgeConfig`` fields.
+        Overrides of the simulated judge's top-level ``JudgeConfig`` fields.
+    depth_noise : dict
+        Overrides of ``suctionkit.noise.DepthNoise`` for the evaluation's sensor. The default
+        keeps the paper's correlated Gaussian noise (sigma 5 mm) but disables the multiplicative
+        Gamma term: one draw of it scales the whole image by about +-3 % (1 sigma), i.e. shifts
+        an object 0.6 m away by about 2 cm, a depth-calibration error that a real cell removes
+        by registering the table, and that would make every planner miss the surface by more
+        than the cup's radius. ``{}`` is the paper's full training model.
     num_mesh_grasps : int
         Known-model protocols: grasps sampled once per object on the mesh (the paper: 1000).
     num_stable_poses : int
@@ -70,6 +82,7 @@ class EvaluationConfig:
     max_objects: int | None = None
     planner_params: dict = field(default_factory=dict)
     judge: dict = field(default_factory=dict)
+    depth_noise: dict = field(default_factory=lambda: dict(DEFAULT_DEPTH_NOISE))
     num_mesh_grasps: int = 1000
     num_stable_poses: int = 3
     reachable_angle_deg: float = 60.0

@@ -45,7 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
-from evaluation.config import EvaluationConfig
+from evaluation.config import DEFAULT_DEPTH_NOISE, EvaluationConfig
 from suctionkit.errors import ConfigError, SuctionKitError
 from suctionkit.grasp import SuctionGrasps
 
@@ -329,11 +329,14 @@ class SimulationBackend:
     ----------
     judge : tuple of (str, value)
         Overrides of top-level ``evaluation.sim.JudgeConfig`` fields (hashable, hence items).
+    depth_noise : tuple of (str, value)
+        Overrides of ``suctionkit.noise.DepthNoise`` (see ``EvaluationConfig.depth_noise``).
     intrinsics : str
         Camera preset (a ``CameraIntrinsics`` class method); the paper's camera is a Primesense.
     """
 
     judge: tuple = ()
+    depth_noise: tuple = tuple(DEFAULT_DEPTH_NOISE.items())
     intrinsics: str = "primesense"
 
     # -- objects
@@ -370,7 +373,7 @@ class SimulationBackend:
         object by workspace bounds) but not its true-mesh normals, which a sensor lacks.
         """
         from suctionkit.camera import CameraIntrinsics, sample_camera_poses
-        from suctionkit.noise import apply_depth_noise
+        from suctionkit.noise import DepthNoise, apply_depth_noise
         from suctionkit.render import render_depth
         from suctionkit.scene import create_scene
 
@@ -378,7 +381,8 @@ class SimulationBackend:
         T_world_camera = sample_camera_poses(1, camera_rng)[0]
         scene = create_scene(obj, T_world_object)
         clean = render_depth(scene, intrinsics, T_world_camera, compute_normals=False)
-        return apply_depth_noise(clean, noise_rng), T_world_camera
+        noise = DepthNoise().replace(**dict(self.depth_noise))
+        return apply_depth_noise(clean, noise_rng, noise), T_world_camera
 
     def observation(self, depth, obj, T_world_object, planner):
         """The planner's view: the image, plus the model and its pose for known-model planners."""
@@ -636,7 +640,10 @@ def run_evaluation(
     if not isinstance(workers, int) or workers < 1:
         raise ConfigError(f"workers={workers!r} must be an integer >= 1")
     if backend is None:
-        backend = SimulationBackend(judge=tuple(sorted(config.judge.items())))
+        backend = SimulationBackend(
+            judge=tuple(sorted(config.judge.items())),
+            depth_noise=tuple(sorted(config.depth_noise.items())),
+        )
     records = prepare_run_dir(out_dir, config, resume)
     done = {record_key(r) for r in records}
     units = plan_units(config, list_objects(backend, config), done)

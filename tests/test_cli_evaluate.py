@@ -30,6 +30,8 @@ def test_defaults_cover_every_registered_planner():
     assert config.trials == 2 and config.seed == 0
     assert set(config.planners) == set(planners.available())
     assert config.model_planners == ()
+    assert config.depth_noise == {"gamma_enabled": False}
+    assert resolve_config(parse(["--depth-noise", "paper"])).depth_noise == {}
     both = resolve_config(parse(["--protocol", "all"]))
     assert both.protocols == ("novel", "known-best", "known-random")
     assert both.model_planners and all(get_spec(n).requires_model for n in both.model_planners)

@@ -369,3 +369,23 @@ def test_error_trials_are_recorded_and_left_out_of_metrics(tmp_path):
     novel = results["protocols"]["novel"]
     assert "typical" not in novel["by_class"]["steady"]
     assert novel["overall"]["steady"]["trials"] == 6 and len(novel["errors"]) == 6
+
+
+def test_simulation_backend_sensor_noise(box):
+    """The real renderer behind the backend: 'none' is clean depth; the default keeps the
+    correlated noise (~5 mm) but not the Gamma scale, so the median error stays sub-millimetre."""
+    from evaluation.config import DEFAULT_DEPTH_NOISE
+    from evaluation.runner import SimulationBackend
+
+    T = make_transform(translation=[0.0, 0.0, 0.025])  # the 5 cm tall box resting on z = 0
+    quiet = SimulationBackend(depth_noise=(("gamma_enabled", False), ("gp_enabled", False)))
+    clean, T_cam = quiet.render(box, T, np.random.default_rng(1), np.random.default_rng(2))
+    noisy, T_cam2 = SimulationBackend(depth_noise=tuple(DEFAULT_DEPTH_NOISE.items())).render(
+        box, T, np.random.default_rng(1), np.random.default_rng(2)
+    )
+    np.testing.assert_array_equal(T_cam, T_cam2)  # the camera comes from its own stream
+    on = clean.mask & (noisy.depth_m > 0)
+    assert on.sum() > 100
+    err = noisy.depth_m[on] - clean.depth_m[on]
+    assert 0.002 < err.std() < 0.008 and abs(np.median(err)) < 0.002
+    assert noisy.normals_camera is None  # true normals are not part of the observation

@@ -103,6 +103,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="known-model protocols: grasps precomputed per object (the paper: 1000); default 200",
     )
     parser.add_argument(
+        "--depth-noise",
+        choices=("gp", "paper", "none"),
+        default=None,
+        help="sensor noise of the rendered images: gp (default) is the paper's correlated "
+        "Gaussian noise (sigma 5 mm) without its multiplicative Gamma term, which alone shifts "
+        "an object 0.6 m away by ~2 cm; paper is the full training model; none is clean depth",
+    )
+    parser.add_argument(
         "--out",
         type=Path,
         default=None,
@@ -127,7 +135,7 @@ DEFAULT_MESH_GRASPS = 200
 
 def resolve_config(args: argparse.Namespace):
     """The ``EvaluationConfig`` of the command line (with the saved one's values on resume)."""
-    from evaluation.config import PROTOCOLS, EvaluationConfig
+    from evaluation.config import DEPTH_NOISE_PRESETS, PROTOCOLS, EvaluationConfig
     from evaluation.runner import CONFIG_FILE
 
     saved = None
@@ -146,6 +154,10 @@ def resolve_config(args: argparse.Namespace):
         ("seed", args.seed),
         ("max_objects", args.max_objects),
         ("num_mesh_grasps", args.mesh_grasps),
+        (
+            "depth_noise",
+            None if args.depth_noise is None else DEPTH_NOISE_PRESETS[args.depth_noise],
+        ),
     ):
         if value is not None:
             changes[field] = value
@@ -189,13 +201,16 @@ def run(args: argparse.Namespace) -> int:
     try:
         config = resolve_config(args)
         start = time.perf_counter()
-        records = run_evaluation(
-            config,
-            args.out,
-            workers=args.workers,
-            resume=args.resume,
-            progress=not args.no_progress,
-        )
+        from tqdm.contrib.logging import logging_redirect_tqdm
+
+        with logging_redirect_tqdm():  # log lines above the progress bar, not through it
+            records = run_evaluation(
+                config,
+                args.out,
+                workers=args.workers,
+                resume=args.resume,
+                progress=not args.no_progress,
+            )
         elapsed = time.perf_counter() - start
         results = write_report(records, args.out, config.to_dict())
     except KeyboardInterrupt:
