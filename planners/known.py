@@ -8,8 +8,10 @@ These planners know the object's mesh (``Observation.object_model``) and pose
 2. keeps the *reachable and visible* ones: approach within ``max_approach_angle_deg`` of
    straight down (world -z; ``approach_reference="camera"`` measures from the optical axis
    instead), grasp point at least ``min_height_m`` above the table, and (``check_visibility``)
-   the point seen by the camera: it projects into the image and the observed depth at its pixel
-   is within ``visibility_tolerance_m`` of the point's own depth (nothing occludes it);
+   the point seen by the camera: it projects into the image and the line of sight from the
+   camera hits the known mesh no more than ``visibility_tolerance_m`` before the point. This is
+   decided on the mesh rather than on the depth image, whose noise (the paper's Gamma
+   multiplier alone moves depths by ~2 cm at 0.6 m) would make a depth comparison unreliable;
 3. scores them with the metric and returns world-frame grasps (with their pixels).
 
 Metrics (all grasps are converted to the object frame; gravity comes from ``T_world_object``):
@@ -70,14 +72,19 @@ def compute_reachable(
     approach_reference: str = "down",
     min_height_m: float = 0.002,
     check_visibility: bool = True,
-    visibility_tolerance_m: float = 0.005,
+    visibility_tolerance_m: float = 1e-3,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Which world-frame grasps a top-down gripper can reach and the camera can see.
+
+    Visibility is decided on the known mesh, not on the (possibly noisy) depth image: the point
+    must project into the image and the ray from the camera centre towards it must not hit the
+    object more than ``visibility_tolerance_m`` before reaching it.
 
     Parameters
     ----------
     obs : Observation
-        Needs the camera pose ``depth.T_world_camera``.
+        Needs the camera pose ``depth.T_world_camera``, and for ``check_visibility`` the object
+        model and pose.
     grasps_world : SuctionGrasps
         In the world frame.
     max_approach_angle_deg : float
@@ -87,7 +94,7 @@ def compute_reachable(
     min_height_m : float
         Grasp points lower than this above the table (z = 0) are unreachable.
     check_visibility : bool
-        Require the observed depth at the point's pixel to match the point's depth.
+        Require the point in the image and not occluded by the object.
     visibility_tolerance_m : float
 
     Returns
@@ -96,28 +103,28 @@ def compute_reachable(
     pixels : (N, 2) float64
         ``(u, v)`` image coordinates of each point (NaN behind the camera).
     """
-    T_camera_world = invert_transform(obs.T_world_camera)
-    if approach_reference == "down":
-        ref = DOWN
-    else:
-        ref = obs.T_world_camera[:3, 2]
+    T_world_camera = obs.T_world_camera
+    ref = DOWN if approach_reference == "down" else T_world_camera[:3, 2]
     cos_angle = grasps_world.approaches @ ref
     keep = cos_angle >= np.cos(np.deg2rad(max_approach_angle_deg)) - 1e-12
     keep &= grasps_world.points[:, 2] >= min_height_m
-    points_camera = transform_points(T_camera_world, grasps_world.points)
+    points_camera = transform_points(invert_transform(T_world_camera), grasps_world.points)
     pixels = obs.intrinsics.project(points_camera)
-    if check_visibility:
-        inside = obs.intrinsics.contains(pixels)
-        uv = np.where(inside[:, None], np.rint(np.nan_to_num(pixels)), 0).astype(np.int64)
-        observed = obs.depth.depth_m[uv[:, 1], uv[:, 0]].astype(np.float64)
-        with np.errstate(invalid="ignore"):
-            seen = (
-                inside
-                & np.isfinite(observed)
-                & (observed > 0)
-                & (np.abs(observed - points_camera[:, 2]) <= visibility_tolerance_m)
-            )
-        keep &= seen
+    if check_visibility and len(grasps_world) > 0:
+        import open3d as o3d
+
+        keep &= obs.intrinsics.contains(pixels)
+        T_object_world = invert_transform(obs.T_world_object)
+        eye = transform_points(T_object_world, T_world_camera[None, :3, 3])[0]
+        target = transform_points(T_object_world, grasps_world.points)
+        ray = target - eye
+        dist = np.linalg.norm(ray, axis=1)
+        rays = np.concatenate(
+            [np.broadcast_to(eye, ray.shape), ray / np.maximum(dist, 1e-12)[:, None]], axis=1
+        ).astype(np.float32)
+        scene = obs.object_model.raycasting_scene
+        t_hit = scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy().astype(np.float64)
+        keep &= t_hit >= dist - visibility_tolerance_m
     return keep, pixels
 
 
@@ -190,7 +197,7 @@ _COMMON_DOC = """
     min_height_m : float
         Smallest grasp point height above the table.
     check_visibility : bool
-        Keep only grasp points the camera sees (observed depth matches).
+        Keep only grasp points the camera sees (line of sight on the known mesh).
     visibility_tolerance_m : float
     cup : SuctionCup, optional
         ``SuctionCup()`` when None."""
@@ -230,7 +237,7 @@ class PC3DPlanner(KnownModelPlanner):
         approach_reference: str = "down",
         min_height_m: float = 0.002,
         check_visibility: bool = True,
-        visibility_tolerance_m: float = 0.005,
+        visibility_tolerance_m: float = 1e-3,
         cup=None,
         num_rings: int = 3,
         num_sectors: int = 8,
@@ -334,7 +341,7 @@ class SpringStretchPlanner(KnownModelPlanner):
         approach_reference: str = "down",
         min_height_m: float = 0.002,
         check_visibility: bool = True,
-        visibility_tolerance_m: float = 0.005,
+        visibility_tolerance_m: float = 1e-3,
         cup=None,
     ):
         _common_init(self, locals())
@@ -370,7 +377,7 @@ class WrenchResistancePlanner(KnownModelPlanner):
         approach_reference: str = "down",
         min_height_m: float = 0.002,
         check_visibility: bool = True,
-        visibility_tolerance_m: float = 0.005,
+        visibility_tolerance_m: float = 1e-3,
         cup=None,
         friction: float = 0.5,
         mass_kg: float | None = None,
@@ -431,7 +438,7 @@ class RobustWrenchResistancePlanner(KnownModelPlanner):
         approach_reference: str = "down",
         min_height_m: float = 0.002,
         check_visibility: bool = True,
-        visibility_tolerance_m: float = 0.005,
+        visibility_tolerance_m: float = 1e-3,
         cup=None,
         num_samples: int = 10,
         seed: int = 0,

@@ -76,8 +76,8 @@ def create_empty_observation(obs: Observation) -> Observation:
     """The same camera looking at the bare table: no object pixels anywhere.
 
     With a known camera pose the depth is the table plane z = 0; without, a fronto-parallel
-    plane at the median observed depth. Model and pose are kept, so known-model planners see a
-    scene where their object is nowhere visible.
+    plane at the median observed depth. A known object model is kept but moved 10 m away along
+    the world x axis, out of the camera's view.
     """
     from suctionkit.image import DepthImage
 
@@ -93,10 +93,14 @@ def create_empty_observation(obs: Observation) -> Observation:
         d = obs.depth.depth_m
         level = float(np.median(d[np.isfinite(d) & (d > 0)]))
         depth = np.full(rays.shape[:2], level, dtype=np.float32)
+    T_world_object = None
+    if obs.T_world_object is not None:
+        T_world_object = obs.T_world_object.copy()
+        T_world_object[0, 3] += 10.0
     return Observation(
         DepthImage(depth, intr, obs.T_world_camera, np.zeros(depth.shape, dtype=bool)),
         object_model=obs.object_model,
-        T_world_object=obs.T_world_object,
+        T_world_object=T_world_object,
     )
 
 

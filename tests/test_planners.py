@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.spatial import cKDTree
 
 import planners
 from planners.base import GraspPlan, Observation
@@ -108,14 +109,16 @@ def test_points_outside_the_axial_window_are_ignored():
 def test_batched_planarity_equals_one_at_a_time(rng):
     Rs = 0.03
     n = 40
-    dirs = rng.normal(size=(2000 * 20, 3))
+    dirs = rng.normal(size=(8000, 3))
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
     cloud = Rs * dirs
     idx = rng.choice(len(cloud), n, replace=False)
     points, approaches = cloud[idx], -dirs[idx]
+    tree = cKDTree(cloud)
     batch = compute_planarity(cloud, points, approaches, R, H)
+    assert batch.supported.mean() > 0.5
     for k in range(n):
-        one = compute_planarity(cloud, points[k : k + 1], approaches[k : k + 1], R, H)
+        one = compute_planarity(cloud, points[k : k + 1], approaches[k : k + 1], R, H, tree=tree)
         assert one.num_points[0] == batch.num_points[k]
         assert one.supported[0] == batch.supported[k]
         assert one.rms_error_m[0] == pytest.approx(batch.rms_error_m[k], abs=1e-15)
@@ -373,3 +376,30 @@ def test_pc3d_on_a_small_sphere_finds_nothing_planar(sphere_obs):
     assert len(plan.candidates) > 0
     assert np.all(np.isinf(plan.details["planarity_rms_m"]))  # rays miss: sphere < cup
     assert plan.quality <= 0.1
+
+
+def test_wrench_resistance_top_centre_holds_edges_do_not_and_ties_prefer_low_stretch(
+    box_obs, sphere_obs
+):
+    from suctionkit.contact import compute_seal
+
+    p = planners.create("wrench_resistance", num_candidates=400)
+    plan = p.plan(box_obs, rng=7)
+    q = plan.candidates.qualities
+    assert set(np.unique(q)) <= {0.0, 1.0}
+    edge = _edge_distance(plan.candidates.points)
+    assert np.all(q[edge < R - 1e-3] == 0.0)  # no seal over the edge
+    # Straight above the centre of mass (2 mm off axis at most): the weight is a pull along
+    # the approach, no torque: resisted.
+    centre = SuctionGrasps.from_arrays([[0.002, 0.0, 0.03]], [[0, 0, -1]], frame="world")
+    assert p.score(box_obs, centre)[0] == 1.0
+    # The tie-break among resisting candidates is the smallest spring stretch.
+    best = q == 1.0
+    assert best.any()
+    stretch = plan.details["max_stretch"]
+    assert stretch[plan.index] == stretch[best].min()
+    grasps_object = box_obs.to_frame(plan.candidates, "object")
+    assert np.allclose(compute_seal(box_obs.object_model, grasps_object).max_stretch, stretch)
+    assert np.all(
+        planners.create("wrench_resistance").plan(sphere_obs, rng=7).candidates.qualities == 0
+    )
