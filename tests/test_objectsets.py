@@ -1,0 +1,360 @@
+"""Bundled object sets, their generator, and the pybullet_data loader."""
+
+from __future__ import annotations
+
+import json
+import logging
+import pickle
+
+import numpy as np
+import pytest
+import trimesh
+
+from evaluation import generate_objects as gen
+from evaluation.objectsets import (
+    DEFAULT_ROOT,
+    ObjectSet,
+    ObjectSpec,
+    _closed_union,
+    _parse_urdf_spec,
+    _rpy_matrix,
+    available_object_sets,
+    load_object,
+    load_object_set,
+    load_pybullet_objects,
+)
+from suctionkit.errors import MeshError
+
+MANIFEST = json.loads((DEFAULT_ROOT / "manifest.json").read_text())
+ENTRIES = {e["name"]: e for e in MANIFEST["objects"]}
+# A sample that covers every generator family: booleans, revolutions, extrusions, height fields.
+SAMPLE = [
+    "box_cube",
+    "chamfered_box",
+    "prism_hex",
+    "cylinder_chamfered",
+    "bottle_water",
+    "mug",
+    "bracket_u",
+    "toy_car",
+    "tape_roll",
+    "ridged_block",
+    "knurled_cylinder",
+    "torus",
+    "bumpy_block",
+    "lattice_cube",
+    "thin_rod",
+]
+
+
+def _check_graspable(obj, entry):
+    limits = gen.LIMITS
+    mesh = obj.trimesh
+    assert mesh.is_watertight and mesh.is_winding_consistent and mesh.volume > 0
+    assert limits.min_mass_kg <= obj.mass_kg <= limits.max_mass_kg
+    extents = np.sort(obj.extents)
+    assert limits.min_extent_m <= extents[-1] <= limits.max_extent_m
+    assert extents[0] >= limits.min_thickness_m
+    # The object frame is at the centre of mass.
+    np.testing.assert_allclose(obj.center_of_mass, 0.0, atol=1e-6)
+    if "mass_kg" in entry:
+        assert obj.mass_kg == pytest.approx(entry["mass_kg"])
+    else:
+        assert obj.mass_kg == pytest.approx(entry["density_kg_m3"] * mesh.volume)
+
+
+# ------------------------------------------------------------------------------ manifest
+
+
+def test_manifest_lists_enough_objects_per_class():
+    counts = {c: 0 for c in ("basic", "typical", "adversarial")}
+    for entry in MANIFEST["objects"]:
+        counts[entry["class"]] += 1
+    assert counts["basic"] >= 25
+    assert counts["typical"] >= 25
+    assert counts["adversarial"] >= 8
+    assert len(ENTRIES) == len(MANIFEST["objects"]), "object names must be unique"
+
+
+def test_manifest_entries_are_complete():
+    assert MANIFEST["seed"] == 0
+    assert MANIFEST["generator_version"] == gen.GENERATOR_VERSION
+    for entry in MANIFEST["objects"]:
+        assert ("mass_kg" in entry) != ("density_kg_m3" in entry), entry["name"]
+        assert entry["generator"] in gen.GENERATORS
+        assert isinstance(entry["params"], dict)
+        path = DEFAULT_ROOT / entry["file"]
+        assert path.suffix == ".obj" and path.is_file(), entry["file"]
+        assert path.stat().st_size < gen.LIMITS.max_file_bytes
+        assert entry["computed"]["num_faces"] <= gen.LIMITS.max_faces
+
+
+def test_manifest_matches_the_seeded_recipes():
+    """The committed manifest is what the current generator writes for seed 0."""
+    recipes = {r.name: r for r in gen.build_recipes(np.random.default_rng(MANIFEST["seed"]))}
+    assert set(recipes) == set(ENTRIES)
+    for name, recipe in recipes.items():
+        entry = ENTRIES[name]
+        assert entry["class"] == recipe.object_class
+        assert entry["generator"] == recipe.generator
+        assert entry["params"] == json.loads(json.dumps(recipe.params)), name
+        assert entry.get("density_kg_m3") == recipe.density_kg_m3
+        assert entry.get("mass_kg") == recipe.mass_kg
+
+
+def test_seed_changes_drawn_parameters_only():
+    a = {r.name: r.params for r in gen.build_recipes(np.random.default_rng(0))}
+    b = {r.name: r.params for r in gen.build_recipes(np.random.default_rng(1))}
+    assert a["box_cube"] != b["box_cube"]  # jittered dimensions
+    assert a["bumpy_block"]["seed"] != b["bumpy_block"]["seed"]
+    assert a["mug"] == b["mug"]  # fixed design
+
+
+# ------------------------------------------------------------------------------ bundled sets
+
+
+def test_set_names_and_sizes():
+    assert {"basic", "typical", "adversarial", "all", "pybullet"} <= set(available_object_sets())
+    sets = {name: load_object_set(name) for name in ("basic", "typical", "adversarial")}
+    everything = load_object_set("all")
+    assert len(everything) == sum(len(s) for s in sets.values()) == len(ENTRIES)
+    for name, oset in sets.items():
+        assert all(spec.object_class == name for spec in oset)
+        assert oset.names == everything.by_class(name).names
+    assert len(sets["basic"]) >= 25 and len(sets["typical"]) >= 25
+    assert len(sets["adversarial"]) >= 5
+
+
+@pytest.mark.parametrize("name", SAMPLE)
+def test_bundled_sample_loads_as_graspable_closed_volume(name):
+    obj = load_object(name)
+    assert obj.name == name
+    _check_graspable(obj, ENTRIES[name])
+
+
+@pytest.mark.slow
+def test_every_bundled_object_loads():
+    for spec in load_object_set("all"):
+        _check_graspable(spec.load(), ENTRIES[spec.name])
+
+
+def test_box_mass_is_density_times_its_extents():
+    entry = ENTRIES["box_cube"]
+    obj = load_object("box_cube")
+    extents = np.array(entry["params"]["extents_m"])
+    np.testing.assert_allclose(np.sort(obj.extents), np.sort(extents), atol=1e-8)
+    assert obj.mass_kg == pytest.approx(entry["density_kg_m3"] * np.prod(extents), rel=1e-6)
+
+
+def test_prism_volume_is_polygon_area_times_height():
+    p = ENTRIES["prism_hex"]["params"]
+    n, r, h = p["num_sides"], p["circumradius_m"], p["height_m"]
+    area = 0.5 * n * r**2 * np.sin(2 * np.pi / n)
+    assert load_object("prism_hex").trimesh.volume == pytest.approx(area * h, rel=1e-6)
+
+
+def test_tape_roll_volume_is_an_annulus():
+    p = ENTRIES["tape_roll"]["params"]
+    n = p["sections"]
+    polygon = 0.5 * n * np.sin(2 * np.pi / n)  # area of a unit-circumradius n-gon
+    expected = polygon * (p["outer_radius_m"] ** 2 - p["inner_radius_m"] ** 2) * p["width_m"]
+    assert load_object("tape_roll").trimesh.volume == pytest.approx(expected, rel=1e-6)
+
+
+def test_loading_is_cached_and_specs_are_hashable_and_picklable():
+    spec = load_object_set("adversarial").spec("torus")
+    assert load_object(spec) is load_object("torus") is spec.load()
+    assert pickle.loads(pickle.dumps(spec)) == spec
+    assert hash(spec) == hash(pickle.loads(pickle.dumps(spec)))
+
+
+# ------------------------------------------------------------------------------ generator
+
+
+@pytest.mark.parametrize("name", ["box_cube", "mug", "bumpy_block", "knurled_cylinder"])
+def test_regenerating_from_manifest_params_reproduces_the_file(name):
+    entry = ENTRIES[name]
+    mesh = gen.create_mesh(entry["generator"], entry["params"])
+    stored = trimesh.load(DEFAULT_ROOT / entry["file"], process=False)
+    np.testing.assert_array_equal(np.asarray(stored.faces), np.asarray(mesh.faces))
+    np.testing.assert_allclose(np.asarray(stored.vertices), mesh.vertices, atol=1e-8)
+
+
+def test_generate_writes_loadable_meshes_and_manifest(tmp_path):
+    manifest, objects = gen.generate_objects(tmp_path, seed=0, names=["box_small", "torus"])
+    assert [e["name"] for e in manifest["objects"]] == ["box_small", "torus"]
+    oset = load_object_set("all", root=tmp_path)
+    assert oset.names == ("box_small", "torus")
+    assert (tmp_path / "adversarial" / "torus.obj").read_text() == (
+        DEFAULT_ROOT / "adversarial" / "torus.obj"
+    ).read_text()
+    assert oset.load("torus").mass_kg == pytest.approx(objects["torus"].mass_kg)
+
+
+def test_generator_refuses_broken_or_ungraspable_meshes():
+    box = trimesh.creation.box((0.05, 0.05, 0.05))
+    recipe = gen.ObjectRecipe("cube", "basic", "create_box_solid", {}, density_kg_m3=1000.0)
+    gen.check_object(box, recipe)  # 125 g, 5 cm: fine
+    open_box = trimesh.Trimesh(box.vertices, box.faces[:-1], process=False)
+    with pytest.raises(MeshError, match="basic/cube.*not a closed"):
+        gen.check_object(open_box, recipe)
+    heavy = gen.ObjectRecipe("brick", "basic", "create_box_solid", {}, density_kg_m3=8000.0)
+    with pytest.raises(MeshError, match="mass 1.000 kg"):
+        gen.check_object(box, heavy)
+    huge = trimesh.creation.box((0.4, 0.05, 0.01))
+    with pytest.raises(MeshError, match="largest extent 0.4000"):
+        gen.check_object(huge, recipe)
+    with pytest.raises(MeshError, match="generator='create_blob'"):
+        gen.create_mesh("create_blob", {})
+
+
+def test_heightfield_solid_is_closed_with_the_integrated_volume():
+    x = np.linspace(0.0, 0.04, 9)
+    y = np.linspace(0.0, 0.02, 5)
+    gx, _ = np.meshgrid(x, y, indexing="ij")
+    z_top = 0.01 + 0.1 * gx  # a plane: the grid triangulates it exactly
+    mesh = gen._heightfield_solid(x, y, z_top, np.full_like(z_top, 0.002))
+    assert mesh.is_volume
+    # Mean thickness over the rectangle: 0.01 + 0.1 * 0.02 - 0.002.
+    assert mesh.volume == pytest.approx(0.04 * 0.02 * (0.01 + 0.002 - 0.002), rel=1e-9)
+
+
+def test_adversarial_surfaces_are_textured_on_both_faces():
+    """Flat-faced resting poses would expose a sealable face; ridges go top and bottom."""
+    obj = load_object("ridged_block")
+    normals = obj.face_normals
+    areas = obj.trimesh.area_faces
+    horizontal = np.abs(normals[:, 2]) > 0.999
+    assert areas[horizontal].sum() < 0.01 * areas.sum()
+
+
+# ------------------------------------------------------------------------------ names
+
+
+def test_unknown_names_suggest_close_matches():
+    with pytest.raises(ValueError, match="did you mean 'adversarial'"):
+        load_object_set("adverserial")
+    with pytest.raises(ValueError, match="did you mean 'pybullet'"):
+        load_object_set("pybulet")
+    with pytest.raises(ValueError, match="did you mean 'box_cube'"):
+        load_object_set("basic").load("box_cub")
+    with pytest.raises(ValueError, match="did you mean 'torus'"):
+        load_object("torsu")
+    with pytest.raises(ValueError, match="did you mean 'duck_vhacd'"):
+        load_pybullet_objects(names=["duck"])
+
+
+def test_duplicate_names_in_a_set_are_refused(tmp_path):
+    spec = ObjectSpec("a", "basic", tmp_path / "a.obj", mass_kg=0.1)
+    with pytest.raises(ValueError, match="duplicate object names"):
+        ObjectSet("x", (spec, spec))
+
+
+# ------------------------------------------------------------------------------ pybullet
+
+
+def test_rpy_matrix_follows_urdf_fixed_axes():
+    np.testing.assert_allclose(_rpy_matrix([0, 0, np.pi / 2]) @ [1, 0, 0], [0, 1, 0], atol=1e-12)
+    np.testing.assert_allclose(_rpy_matrix([np.pi / 2, 0, 0]) @ [0, 1, 0], [0, 0, 1], atol=1e-12)
+    # Roll first, then yaw: x stays x under roll, then yaw takes it to y.
+    R = _rpy_matrix([np.pi / 2, 0, np.pi / 2])
+    np.testing.assert_allclose(R @ [1, 0, 0], [0, 1, 0], atol=1e-12)
+    np.testing.assert_allclose(R @ [0, 1, 0], [0, 0, 1], atol=1e-12)
+
+
+def _raw_extents(spec, kind="visual"):
+    entry = spec.params[kind][0]
+    raw = trimesh.load(spec.params["data_root"] + "/" + entry["file"], force="mesh")
+    return raw.extents * np.asarray(entry["scale"])
+
+
+def test_pybullet_duck_has_the_urdf_scale_and_mass():
+    oset = load_pybullet_objects(names=["duck_vhacd"])
+    spec = oset.spec("duck_vhacd")
+    assert spec.params["visual"][0]["scale"] == [0.05, 0.05, 0.05]
+    duck = oset.load("duck_vhacd")
+    assert duck.mass_kg == pytest.approx(0.1)
+    np.testing.assert_allclose(duck.extents, _raw_extents(spec), rtol=1e-6)
+    assert duck.trimesh.is_volume
+    assert 0.05 < duck.extents.max() < 0.1  # a rubber duck, not a 1.7 m one
+
+
+@pytest.mark.parametrize("name", ["random_000", "random_123", "random_777"])
+def test_pybullet_random_urdfs_have_their_scale(name):
+    spec = load_pybullet_objects(names=[name]).spec(name)
+    scale = spec.params["visual"][0]["scale"]
+    assert scale == [0.015, 0.015, 0.015]
+    obj = load_object(spec)
+    assert obj.mass_kg == pytest.approx(0.1)
+    assert obj.trimesh.is_volume
+    # Merging convex parts by a union keeps the bounding box.
+    np.testing.assert_allclose(obj.extents, _raw_extents(spec), rtol=1e-5, atol=1e-7)
+
+
+def test_pybullet_origin_rotation_is_applied():
+    """lego.urdf's collision box (0.032, 0.023, 0.032) has rpy = (pi/2, 0, 0)."""
+    lego = load_object("pybullet/lego")
+    np.testing.assert_allclose(np.sort(lego.extents), [0.023, 0.032, 0.032], atol=1e-4)
+    np.testing.assert_allclose(lego.extents[2], 0.023, atol=1e-4)
+
+
+def test_pybullet_set_lists_named_and_random_objects():
+    everything = load_pybullet_objects()
+    assert {"duck_vhacd", "teddy_vhacd", "mug", "cube_small", "sphere_small"} <= set(
+        everything.names
+    )
+    assert sum(n.startswith("random_") for n in everything.names) >= 990
+    named = load_pybullet_objects(include_random=False)
+    assert not any(n.startswith("random_") for n in named.names)
+    assert all(s.object_class == "pybullet" for s in named)
+    assert load_object_set("pybullet").names == everything.names
+
+
+def _write_urdf(folder, mesh_file, scale="1 1 1", xyz="0 0 0", mass="0.2"):
+    urdf = folder / "thing.urdf"
+    urdf.write_text(
+        f"""<robot name="thing"><link name="base">
+  <inertial><origin xyz="0 0 0"/><mass value="{mass}"/></inertial>
+  <visual><origin rpy="0 0 0" xyz="{xyz}"/>
+    <geometry><mesh filename="{mesh_file}" scale="{scale}"/></geometry></visual>
+</link></robot>"""
+    )
+    return urdf
+
+
+def test_multi_part_obj_is_merged_by_a_union(tmp_path):
+    a = trimesh.creation.box((1.0, 1.0, 1.0))
+    b = trimesh.creation.box((1.0, 1.0, 1.0))
+    b.apply_translation((0.5, 0.0, 0.0))
+    union = _closed_union([a, b])
+    assert union.is_volume and union.volume == pytest.approx(1.5)
+
+    trimesh.util.concatenate([a, b]).export(tmp_path / "two.obj")
+    urdf = _write_urdf(tmp_path, "two.obj", scale="0.02 0.04 0.06", xyz="0.1 0 0")
+    spec = _parse_urdf_spec("thing", urdf, tmp_path)
+    obj = load_object(spec)
+    np.testing.assert_allclose(obj.extents, [0.03, 0.04, 0.06], atol=1e-9)
+    assert obj.trimesh.volume == pytest.approx(1.5 * 0.02 * 0.04 * 0.06)
+    assert obj.bounds[0, 0] == pytest.approx(0.1 - 0.01)  # the origin's xyz is applied
+    assert obj.mass_kg == pytest.approx(0.2)
+
+
+def test_open_meshes_are_skipped_with_a_warning(tmp_path, caplog):
+    box = trimesh.creation.box((1.0, 1.0, 1.0))
+    trimesh.Trimesh(box.vertices, box.faces[:6]).export(tmp_path / "open.obj")
+    bad = _parse_urdf_spec(
+        "open_thing", _write_urdf(tmp_path, "open.obj", "0.05 0.05 0.05"), tmp_path
+    )
+    good = load_object_set("basic").spec("box_cube")
+    with pytest.raises(MeshError, match="closed volume"):
+        load_object(bad)
+    with caplog.at_level(logging.WARNING, logger="evaluation.objectsets"):
+        loaded = ObjectSet("mixed", (good, bad)).load_all(skip_invalid=True)
+    assert [o.name for o in loaded] == ["box_cube"]
+    assert "open_thing" in caplog.text
+
+
+def test_urdf_without_a_positive_mass_is_refused(tmp_path):
+    trimesh.creation.box((0.05, 0.05, 0.05)).export(tmp_path / "box.obj")
+    with pytest.raises(ValueError, match="positive mass"):
+        _parse_urdf_spec("thing", _write_urdf(tmp_path, "box.obj", mass="0"), tmp_path)
