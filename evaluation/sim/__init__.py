@@ -10,9 +10,11 @@ from evaluation.sim.judge import (
     JudgeConfig,
     TrialOutcome,
     TrialReason,
+    TrialTrace,
     compute_cup_loads,
     compute_trapezoid_profile,
     run_trial,
+    simulate_trial,
 )
 from evaluation.sim.tool import SealCheck, SuctionToolConfig, compute_seal, create_cup_pattern
 from evaluation.sim.world import (
@@ -30,6 +32,7 @@ __all__ = [
     "SuctionToolConfig",
     "TrialOutcome",
     "TrialReason",
+    "TrialTrace",
     "VhacdParams",
     "WorldConfig",
     "compute_cache_dir",
@@ -41,4 +44,5 @@ __all__ = [
     "load_convex_decomposition",
     "run_trial",
     "settle_object",
+    "simulate_trial",
 ]

@@ -325,6 +325,37 @@ def _perturb_grasp(p, v, config: JudgeConfig, rng):
     return p, v / np.linalg.norm(v)
 
 
+@dataclass(frozen=True, eq=False)
+class TrialTrace:
+    """Per-step record of the lift, transport and hold of one trial (for plots and replay).
+
+    Attributes
+    ----------
+    time_s : (K,) float64
+        Simulated time since the cup attached, at the end of each step.
+    phase : (K,) int64
+        Index into :data:`PHASES` per step.
+    tool_positions : (K, 3) float64
+        Commanded position of the contact point (the tool's lip centre).
+    object_poses : (K, 4, 4) float64
+        ``T_world_object`` after each step.
+    loads : (K, 4) float64
+        Filtered pull, peel, shear and twist loads (zero where not judged).
+    utilisation : (K, 4) float64
+        Loads over their limits (zero where not judged).
+    judged : (K,) bool
+        Steps at which the loads were judged: from lift-off plus one filter window on.
+    """
+
+    time_s: np.ndarray
+    phase: np.ndarray
+    tool_positions: np.ndarray
+    object_poses: np.ndarray
+    loads: np.ndarray
+    utilisation: np.ndarray
+    judged: np.ndarray
+
+
 def run_trial(
     obj: ObjectModel,
     T_world_object: np.ndarray,
@@ -332,6 +363,21 @@ def run_trial(
     config: JudgeConfig | None = None,
     rng: np.random.Generator | None = None,
 ) -> TrialOutcome:
+    """Execute one suction grasp on an object resting on the table and judge it.
+
+    See :func:`simulate_trial` for the parameters; this returns only the outcome.
+    """
+    return simulate_trial(obj, T_world_object, grasp_world, config, rng)[0]
+
+
+def simulate_trial(
+    obj: ObjectModel,
+    T_world_object: np.ndarray,
+    grasp_world: SuctionGrasps,
+    config: JudgeConfig | None = None,
+    rng: np.random.Generator | None = None,
+    record_trace: bool = False,
+) -> tuple[TrialOutcome, TrialTrace | None]:
     """Execute one suction grasp on an object resting on the table and judge it.
 
     Parameters
@@ -346,10 +392,14 @@ def run_trial(
     config : JudgeConfig, optional
     rng : numpy.random.Generator, optional
         Needed only when the config has execution noise.
+    record_trace : bool
+        Also return the per-step :class:`TrialTrace` of a trial that reached the lift.
 
     Returns
     -------
-    TrialOutcome
+    outcome : TrialOutcome
+    trace : TrialTrace or None
+        ``None`` unless ``record_trace`` and the cup sealed.
 
     Raises
     ------
@@ -369,15 +419,16 @@ def run_trial(
         raise GraspError(f"run_trial judges one grasp; got a batch of {len(grasp_world)}")
     hold = tool.holding_force_n
     if len(grasp_world) == 0 or not grasp_world.valid[0]:
-        return _outcome(TrialReason.NO_GRASP, "plan", holding_force_n=hold)
+        return _outcome(TrialReason.NO_GRASP, "plan", holding_force_n=hold), None
     p, v = _perturb_grasp(grasp_world.points[0], grasp_world.approaches[0], config, rng)
 
     angle = float(np.degrees(np.arccos(np.clip(-v[2], -1.0, 1.0))))
     approach_details = {"approach_angle_deg": angle}
     if angle > config.max_approach_angle_deg:
-        return _outcome(
+        outcome = _outcome(
             TrialReason.UNREACHABLE, "approach", seal_details=approach_details, holding_force_n=hold
         )
+        return outcome, None
 
     with SimWorld(obj, config.world) as world:
         world.set_object_pose(T_world_object)
@@ -404,8 +455,10 @@ def run_trial(
         details = {**approach_details, **seal.details(0)}
 
         # --- the swept tool must clear the table and the object --------------------------
+        # The cup stops where its lip first touches; with nothing under it, at the planned
+        # point (a real arm goes there and finds no surface).
         hit_depths = depths[np.isfinite(depths)]
-        first = float(hit_depths.min()) if hit_depths.size else length
+        first = float(hit_depths.min()) if hit_depths.size else config.standoff_m
         last = seal.last_contact_depth_m[0]
         lip_depth = float(last) if seal.sealed[0] else first
         lip = origin + lip_depth * v
@@ -431,16 +484,26 @@ def run_trial(
         )
         tol = config.collision_tolerance_m
         if table_z < -tol or shaft_pen > tol or cup_pen > tol:
-            return _outcome(
+            outcome = _outcome(
                 TrialReason.COLLISION, "approach", seal_details=details, holding_force_n=hold
             )
+            return outcome, None
         if not seal.sealed[0]:
-            return _outcome(TrialReason.NO_SEAL, "seal", seal_details=details, holding_force_n=hold)
+            outcome = _outcome(
+                TrialReason.NO_SEAL, "seal", seal_details=details, holding_force_n=hold
+            )
+            return outcome, None
+        return _execute_lift(world, seal.contact_points[0], frame, config, details, record_trace)
 
-        return _execute_lift(world, seal.contact_points[0], frame, config, details)
 
-
-def _execute_lift(world: SimWorld, contact: np.ndarray, frame: np.ndarray, config, details):
+def _execute_lift(
+    world: SimWorld,
+    contact: np.ndarray,
+    frame: np.ndarray,
+    config: JudgeConfig,
+    details: dict,
+    record_trace: bool,
+) -> tuple[TrialOutcome, TrialTrace | None]:
     """Attach at ``contact`` with the cup frame ``frame``, then lift, transport and hold."""
     import pybullet
 
@@ -468,6 +531,9 @@ def _execute_lift(world: SimWorld, contact: np.ndarray, frame: np.ndarray, confi
     dt = config.world.time_step_s
     window = max(1, int(round(config.force_filter_s / dt)))
     raw = np.zeros((len(path), 6))
+    trace_loads = np.zeros((len(path), 4))
+    trace_util = np.zeros((len(path), 4))
+    poses = np.zeros((len(path) if record_trace else 0, 4, 4))
     maxima = np.zeros(4)
     end_phase, reason, mode, steps = "done", TrialReason.SUCCESS, "", len(path)
     first_free = None
@@ -484,16 +550,23 @@ def _execute_lift(world: SimWorld, contact: np.ndarray, frame: np.ndarray, confi
         # contact along the parent (cup) frame's axes; bring the force into the cup frame.
         raw[k, :3] = frame.T @ state[:3]
         raw[k, 3:] = state[3:]
+        if record_trace:
+            poses[k] = world.get_object_pose()
         if first_free is None:
             # While the table still supports the object, cup and table share its load in a
             # statically indeterminate way; the compliant bellow carries it only once the
             # object hangs free, so loads are judged from lift-off on.
-            if c.getContactPoints(world.object_id, world.plane_id):
+            # (Manifold points persist a few mm past separation; only pushing ones count.)
+            contacts = c.getContactPoints(world.object_id, world.plane_id)
+            if any(pt[9] > 0.0 for pt in contacts):
                 continue
             first_free = k
-        filtered = raw[max(first_free, k - window + 1) : k + 1].mean(axis=0, keepdims=True)
+        if k - first_free + 1 < window:
+            continue  # judge full filter windows only (no single-step release transients)
+        filtered = raw[k - window + 1 : k + 1].mean(axis=0, keepdims=True)
         loads, utilisation = compute_cup_loads(filtered, tool)
         maxima = np.maximum(maxima, loads[0])
+        trace_loads[k], trace_util[k] = loads[0], utilisation[0]
         if np.any(utilisation[0] > 1.0):
             phase = PHASES[phase_index[k]]
             end_phase = phase
@@ -511,7 +584,21 @@ def _execute_lift(world: SimWorld, contact: np.ndarray, frame: np.ndarray, confi
     }
     if first_free is None:
         log.warning("%s never left the table during the trial", world.obj.name)
-    return _outcome(
+    trace = None
+    if record_trace:
+        judged = np.zeros(steps, dtype=bool)
+        if first_free is not None:
+            judged[first_free + window - 1 :] = True
+        trace = TrialTrace(
+            time_s=np.arange(1, steps + 1) * dt,
+            phase=phase_index[:steps],
+            tool_positions=path[:steps],
+            object_poses=poses[:steps],
+            loads=trace_loads[:steps],
+            utilisation=trace_util[:steps],
+            judged=judged,
+        )
+    outcome = _outcome(
         reason,
         end_phase,
         max_pull_force_n=float(maxima[0]),
@@ -523,3 +610,4 @@ def _execute_lift(world: SimWorld, contact: np.ndarray, frame: np.ndarray, confi
         failure_mode=mode,
         holding_force_n=tool.holding_force_n,
     )
+    return outcome, trace
