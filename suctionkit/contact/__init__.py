@@ -6,6 +6,12 @@
 - :func:`sample_surface_grasps`: head-on candidates uniform on the surface.
 """
 
+from suctionkit.contact.robust import (
+    Perturbations,
+    RobustResult,
+    compute_robust_wrench_resistance,
+    compute_robustness,
+)
 from suctionkit.contact.sampling import sample_surface_grasps
 from suctionkit.contact.seal import SealReason, SealResult, compute_cup_rays, compute_seal
 from suctionkit.contact.wrench import (
@@ -16,12 +22,16 @@ from suctionkit.contact.wrench import (
 )
 
 __all__ = [
+    "Perturbations",
+    "RobustResult",
     "SealReason",
     "SealResult",
     "WrenchResult",
     "compute_cup_rays",
     "compute_grasp_maps",
     "compute_gravity_wrench",
+    "compute_robust_wrench_resistance",
+    "compute_robustness",
     "compute_seal",
     "compute_wrench_resistance",
     "sample_surface_grasps",

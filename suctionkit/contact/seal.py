@@ -268,7 +268,7 @@ def compute_seal_core(
     approaches: np.ndarray,
     cup: SuctionCup,
     roll_rad: np.ndarray | float = 0.0,
-    surface_tolerance_m: float = TOL.surface_distance_m,
+    surface_tolerance_m: float | np.ndarray = TOL.surface_distance_m,
 ) -> SealCore:
     """Batched seal computation over raw arrays (one ``cast_rays`` call for the whole batch).
 
@@ -283,8 +283,8 @@ def compute_seal_core(
     cup : SuctionCup
     roll_rad : (M,) float or float
         Roll of the cup about each approach.
-    surface_tolerance_m : float
-        See :func:`compute_seal`.
+    surface_tolerance_m : float or (M,) float
+        See :func:`compute_seal`; per row where an array (``inf`` for perturbed samples).
 
     Returns
     -------
@@ -342,14 +342,15 @@ def compute_seal_core(
     # Validity: the centre ray must meet the surface within tolerance of p. A hit well before
     # p is either p lying inside the object (invalid) or p on the surface behind an occluder
     # (a collision during the approach); a distance query on those few rows tells them apart.
-    valid = ok & ~(centre_hit & (centre > surface_tolerance_m))
-    early = valid & centre_hit & (centre < -surface_tolerance_m)
+    tol = np.broadcast_to(np.asarray(surface_tolerance_m, dtype=np.float64), (m,))
+    valid = ok & ~(centre_hit & (centre > tol))
+    early = valid & centre_hit & (centre < -tol)
     occluded = np.zeros(m, dtype=bool)
     if np.any(early):
         idx = np.flatnonzero(early)
         query = o3d.core.Tensor(p[idx].astype(np.float32))
         dist = obj.raycasting_scene.compute_distance(query).numpy()
-        on_surface = dist <= max(surface_tolerance_m, TOL.zero_norm)
+        on_surface = dist <= np.maximum(tol[idx], TOL.zero_norm)
         occluded[idx[on_surface]] = True
         valid[idx[~on_surface]] = False
 

@@ -1,0 +1,268 @@
+"""Robust wrench resistance (paper Sec. IV-C and Appendix V-A).
+
+The quality of a grasp is the probability that it seals and resists the target wrench under
+perturbations of the grasp pose, the object pose, the centre of mass, the friction coefficient
+and the wrench, estimated as the mean over J samples. All N x J samples are flattened into one
+batch: one ray cast recomputes the seal on every perturbed geometry, then one vectorised wrench
+solve decides resistance.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, fields
+
+import numpy as np
+from scipy.special import ndtr, ndtri
+
+from suctionkit.constants import GRAVITY_M_S2, TOL
+from suctionkit.contact.seal import SealCore, compute_seal_core
+from suctionkit.contact.wrench import compute_ring_limits, solve_ring_fast
+from suctionkit.cup import SuctionCup
+from suctionkit.errors import ConfigError
+from suctionkit.geometry import exp_so3
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Perturbations:
+    """Standard deviations of the perturbations sampled by the robust metric.
+
+    The paper writes them as ``N(0, s I)``; they are read as standard deviations, as the
+    authors' code names them ``sigma`` (as variances, 0.001 would move the grasp point by 3 cm,
+    twice the cup's diameter). Defaults are the paper's values (Appendix V-A).
+    """
+
+    grasp_point_m: float = 1e-3
+    """Translation of the grasp point, per axis."""
+    grasp_rotation_rad: float = 0.1
+    """Rotation of the approach direction, per axis of the rotation vector (Lie algebra)."""
+    object_translation_m: float = 1e-3
+    """Translation of the object pose, per axis."""
+    object_rotation_rad: float = 0.1
+    """Rotation of the object pose about its centre of mass, per axis of the rotation vector;
+    it moves the grasp relative to the object and turns the gravity direction."""
+    center_of_mass_m: float = 2.5e-3
+    """Displacement of the centre of mass, per axis."""
+    friction_mean: float = 0.5
+    """Mean of the friction coefficient's Gaussian (truncated to ``friction_range``)."""
+    friction_std: float = 0.1
+    """Standard deviation of the friction coefficient's Gaussian before truncation."""
+    friction_range: tuple[float, float] = (0.0, 1.0)
+    """Truncation interval of the friction coefficient."""
+    wrench_force_n: float = 0.01
+    """Gaussian noise added to the target force, per axis (paper: N(0, 0.01 I))."""
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            values = value if isinstance(value, tuple) else (value,)
+            if not all(np.isfinite(x) and x >= 0 for x in values):
+                raise ConfigError(f"Perturbations.{f.name}={value!r} must be finite and >= 0")
+        lo, hi = self.friction_range
+        if not lo <= self.friction_mean <= hi:
+            raise ConfigError(
+                f"Perturbations.friction_mean={self.friction_mean!r} must lie in "
+                f"friction_range={self.friction_range!r}"
+            )
+
+    @classmethod
+    def none(cls, friction: float = 0.5) -> Perturbations:
+        """No perturbation at all (every sample is the nominal grasp, with a fixed friction)."""
+        return cls(
+            grasp_point_m=0.0,
+            grasp_rotation_rad=0.0,
+            object_translation_m=0.0,
+            object_rotation_rad=0.0,
+            center_of_mass_m=0.0,
+            friction_mean=friction,
+            friction_std=0.0,
+            friction_range=(0.0, max(1.0, friction)),
+            wrench_force_n=0.0,
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class RobustResult:
+    """Robust wrench resistance of N grasps.
+
+    Attributes
+    ----------
+    quality : (N,) float64
+        Fraction of the J perturbed samples that seal and resist the wrench, in [0, 1]; 0 for
+        invalid grasps (never NaN).
+    valid : (N,) bool
+        The nominal grasp is not degenerate (finite, unit approach, point on the surface).
+    seal_fraction : (N,) float64
+        Fraction of the samples that seal.
+    nominal_sealed : (N,) bool
+        The unperturbed grasp seals (with a random roll).
+    nominal_reason : (N,) int8
+        :class:`~suctionkit.contact.seal.SealReason` code of the unperturbed grasp.
+    nominal_max_stretch : (N,) float64
+        Spring stretch of the unperturbed grasp (the SS baseline metric).
+    num_samples : int
+        J.
+    """
+
+    quality: np.ndarray
+    valid: np.ndarray
+    seal_fraction: np.ndarray
+    nominal_sealed: np.ndarray
+    nominal_reason: np.ndarray
+    nominal_max_stretch: np.ndarray
+    num_samples: int
+
+    def __len__(self) -> int:
+        return len(self.quality)
+
+
+def sample_truncated_normal(mean, std, low, high, size, rng: np.random.Generator) -> np.ndarray:
+    """Draws from ``N(mean, std^2)`` truncated to ``[low, high]`` by inverting the CDF."""
+    if std == 0:
+        return np.full(size, np.clip(mean, low, high), dtype=np.float64)
+    a, b = ndtr((low - mean) / std), ndtr((high - mean) / std)
+    return mean + std * ndtri(rng.uniform(a, b, size))
+
+
+def compute_robustness(
+    obj,
+    grasps,
+    cup: SuctionCup | None = None,
+    num_samples: int = 10,
+    rng: np.random.Generator | None = None,
+    perturbations: Perturbations | None = None,
+    T_world_object=None,
+    *,
+    mass_kg: float = 1.0,
+) -> RobustResult:
+    """Robust wrench resistance: the probability of sealing and resisting gravity.
+
+    Parameters
+    ----------
+    obj : ObjectModel
+    grasps : SuctionGrasps
+        N grasps in the object frame.
+    cup : SuctionCup, optional
+        Defaults to ``SuctionCup()``.
+    num_samples : int
+        J perturbed samples per grasp (the authors' code: 10).
+    rng : numpy.random.Generator, optional
+        Source of all perturbations and cup rolls; ``None`` uses ``default_rng(0)`` so that
+        results are reproducible.
+    perturbations : Perturbations, optional
+        Defaults to ``Perturbations()`` (the paper's values).
+    T_world_object : (4, 4) float, optional
+        Object pose; sets the nominal gravity direction (world -z) in the object frame.
+    mass_kg : float
+        Mass of the gravity target wrench at the centre of mass; the authors use 1.0 kg for
+        every object.
+
+    Returns
+    -------
+    RobustResult
+
+    Notes
+    -----
+    Per sample j of grasp i: the grasp point moves by ``N(0, sp^2 I)``, the approach turns by
+    ``exp(N(0, sg^2 I))``, the object pose turns by ``R_o = exp(N(0, so^2 I))`` about the centre
+    of mass ``c`` and shifts by ``t_o ~ N(0, st^2 I)``; the grasp, fixed in the world, is seen
+    in the moved object frame as ``p' = R_o^T (p + dp - c - t_o) + c``, ``v' = R_o^T exp(dw) v``,
+    and gravity turns by ``R_o^T``. The centre of mass moves by ``N(0, sc^2 I)``, the friction
+    coefficient is drawn from the truncated Gaussian and the target force gets Gaussian noise.
+    The seal is recomputed on the perturbed grasp with a random roll, without the
+    surface-distance validity check (a perturbed grasp is off the surface by design; the cup
+    seals where its approach line meets the mesh), then the ring wrench resistance.
+    """
+    cup = SuctionCup() if cup is None else cup
+    pert = Perturbations() if perturbations is None else perturbations
+    rng = np.random.default_rng(0) if rng is None else rng
+    if int(num_samples) != num_samples or num_samples < 1:
+        raise ConfigError(f"num_samples={num_samples!r} must be an integer >= 1")
+    if not (np.isfinite(mass_kg) and mass_kg >= 0):
+        raise ConfigError(f"mass_kg={mass_kg!r} must be a finite number >= 0")
+    n, j = len(grasps), int(num_samples)
+    m = n * j
+    com = np.asarray(obj.center_of_mass, dtype=np.float64)
+    R_wo = np.eye(3) if T_world_object is None else np.asarray(T_world_object, float)[:3, :3]
+    gravity = R_wo.T @ np.array([0.0, 0.0, -1.0])
+
+    # Perturbed samples, flattened grasp-major: row i * J + s is sample s of grasp i.
+    p = np.repeat(grasps.points, j, axis=0)
+    v = np.repeat(grasps.approaches, j, axis=0)
+    R_o = exp_so3(rng.normal(0.0, pert.object_rotation_rad, (m, 3))) if m else np.zeros((0, 3, 3))
+    R_g = exp_so3(rng.normal(0.0, pert.grasp_rotation_rad, (m, 3))) if m else np.zeros((0, 3, 3))
+    dp = rng.normal(0.0, pert.grasp_point_m, (m, 3))
+    t_o = rng.normal(0.0, pert.object_translation_m, (m, 3))
+    p_s = np.einsum("nji,nj->ni", R_o, p + dp - com - t_o) + com
+    v_s = np.einsum("nji,nj->ni", R_o, np.einsum("nij,nj->ni", R_g, v))
+    g_s = np.einsum("nji,j->ni", R_o, gravity)
+    com_s = com + rng.normal(0.0, pert.center_of_mass_m, (m, 3))
+    lo, hi = pert.friction_range
+    mu = sample_truncated_normal(pert.friction_mean, pert.friction_std, lo, hi, m, rng)
+    force = mass_kg * GRAVITY_M_S2 * g_s + rng.normal(0.0, pert.wrench_force_n, (m, 3))
+    roll = rng.uniform(0.0, 2.0 * np.pi, n + m)
+
+    # One seal computation (one ray cast) for the nominal grasps and all samples.
+    tol = np.concatenate([np.full(n, TOL.surface_distance_m), np.full(m, np.inf)])
+    core = compute_seal_core(
+        obj,
+        np.concatenate([grasps.points, p_s]),
+        np.concatenate([grasps.approaches, v_s]),
+        cup,
+        roll,
+        surface_tolerance_m=tol,
+    )
+    nominal_valid = core.valid[:n]
+    sealed = core.sealed[n:]
+    resisted = _resists(core, n, sealed, com_s, force, mu, cup)
+    success = (sealed & resisted).reshape(n, j)
+    quality = np.where(nominal_valid, success.mean(axis=1), 0.0)
+    seal_fraction = np.where(nominal_valid, sealed.reshape(n, j).mean(axis=1), 0.0)
+    return RobustResult(
+        quality=quality,
+        valid=nominal_valid,
+        seal_fraction=seal_fraction,
+        nominal_sealed=core.sealed[:n],
+        nominal_reason=core.reason[:n],
+        nominal_max_stretch=core.max_stretch[:n],
+        num_samples=j,
+    )
+
+
+def _resists(core: SealCore, offset: int, sealed, com_s, force, mu, cup) -> np.ndarray:
+    """Ring-model resistance of the sealed samples (rows ``offset:`` of ``core``)."""
+    resisted = np.zeros(len(sealed), dtype=bool)
+    idx = np.flatnonzero(sealed)
+    if not len(idx):
+        return resisted
+    rows = idx + offset
+    wrench = np.zeros((len(idx), 6))
+    wrench[:, :3] = force[idx]
+    residual, _ = solve_ring_fast(
+        core.frames[rows],
+        core.contact_points[rows] - com_s[idx],
+        wrench,
+        compute_ring_limits(cup, mu[idx]),
+        need_residual=False,
+    )
+    resisted[idx] = residual <= TOL.wrench_residual
+    return resisted
+
+
+def compute_robust_wrench_resistance(
+    obj,
+    grasps,
+    cup: SuctionCup | None = None,
+    num_samples: int = 10,
+    rng: np.random.Generator | None = None,
+    perturbations: Perturbations | None = None,
+    T_world_object=None,
+    *,
+    mass_kg: float = 1.0,
+) -> np.ndarray:
+    """The robust wrench resistance quality ``(N,)`` in [0, 1]; see :func:`compute_robustness`."""
+    return compute_robustness(
+        obj, grasps, cup, num_samples, rng, perturbations, T_world_object, mass_kg=mass_kg
+    ).quality

@@ -1,0 +1,147 @@
+"""Robust wrench resistance: perturbation sampling and the Monte-Carlo quality.
+
+Numbers used below (default cup): a spring first exceeds 10 % at a tilt of 13.9 degrees
+(0.2424 rad) when a vertex faces the tilt, about 15 degrees between vertices; a 1 kg object is
+dropped once the lever arm exceeds ~11.7 mm along a frame axis (test_wrench.py).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.stats import truncnorm
+
+from suctionkit.contact import (
+    Perturbations,
+    compute_robust_wrench_resistance,
+    compute_robustness,
+    compute_wrench_resistance,
+)
+from suctionkit.contact.robust import sample_truncated_normal
+from suctionkit.errors import ConfigError
+from suctionkit.geometry import exp_so3, make_transform
+from suctionkit.grasp import SuctionGrasps
+
+TOP = 0.025
+DOWN = [0.0, 0.0, -1.0]
+
+
+def top_grasps(xs):
+    return SuctionGrasps.from_arrays([[x, 0.0, TOP] for x in xs], [DOWN] * len(xs))
+
+
+def test_head_on_at_the_centre_of_a_large_face_is_robust(box, cup):
+    # Default perturbations: the approach tilts by grasp and object rotations, each N(0, 0.1^2)
+    # per axis, so the tilt is roughly Rayleigh with sigma = 0.1 sqrt(2); P(tilt < 0.2424) =
+    # 1 - exp(-0.2424^2 / (2 * 0.02)) = 0.77 (a little more between vertices). The lever arm
+    # (COM 2.5 mm, grasp point 1 mm, object rotation 0.1 * 25 mm per axis) stays well under
+    # 11.7 mm, so almost every sealed sample holds.
+    res = compute_robustness(
+        box, top_grasps([0.0]), cup, num_samples=1000, rng=np.random.default_rng(0)
+    )
+    assert res.valid[0] and res.nominal_sealed[0]
+    assert 0.74 < res.seal_fraction[0] < 0.86
+    assert res.quality[0] > 0.6
+    assert res.quality[0] >= res.seal_fraction[0] - 0.02
+
+
+def test_seal_fraction_under_approach_rotation_only(box, cup):
+    # Only the approach turns (0.1 rad per axis): the tilt is Rayleigh(0.1), and the seal holds
+    # iff tilt < 13.9..15 degrees: P between 1 - exp(-0.2424^2 / 0.02) = 0.947 and 0.967.
+    pert = Perturbations(0.0, 0.1, 0.0, 0.0, 0.0, wrench_force_n=0.0)
+    res = compute_robustness(
+        box,
+        top_grasps([0.0]),
+        cup,
+        num_samples=2000,
+        perturbations=pert,
+        rng=np.random.default_rng(1),
+    )
+    assert 0.935 < res.seal_fraction[0] < 0.978  # binomial sd 0.005
+
+
+def test_without_perturbations_the_quality_is_the_nominal_verdict(box, cup):
+    # No noise: each sample is the nominal grasp (with a random roll), so the quality is 0 or 1
+    # and equals seal & wrench resistance of the nominal grasp. The elastic torque limit is a
+    # box in the (rolled) contact frame: a 1 kg object is held up to 11.7 mm from the COM
+    # along a frame axis and up to ~16.5 mm along a diagonal, so offsets outside 11.7..17 mm
+    # have the same verdict at every roll.
+    xs = [0.0, 0.005, 0.011, 0.02, 0.03, 0.047]
+    g = top_grasps(xs)
+    res = compute_robustness(
+        box, g, cup, num_samples=3, perturbations=Perturbations.none(), rng=np.random.default_rng(2)
+    )
+    nominal = compute_wrench_resistance(box, g, cup, friction=0.5)
+    np.testing.assert_array_equal(res.quality, nominal.resisted.astype(float))
+    np.testing.assert_array_equal(res.quality, [1, 1, 1, 0, 0, 0])
+    assert res.nominal_reason.tolist()[-1] == 2  # near the edge: no contact
+
+
+def test_edge_grasp_is_not_robust_and_rows_do_not_mix(box, cup):
+    # 3 mm from the edge the ring overhangs by 4.5 mm. The point is 54 mm from the COM, so the
+    # 0.1 rad object rotation moves it by ~5 mm: a few samples land far enough inside to seal,
+    # but none holds 1 kg on a 47 mm lever arm.
+    res = compute_robustness(
+        box, top_grasps([0.0, 0.047, 0.0]), cup, num_samples=100, rng=np.random.default_rng(3)
+    )
+    assert res.quality[1] == 0.0 and res.seal_fraction[1] < 0.2
+    assert not res.nominal_sealed[1]
+    assert res.quality[0] > 0.6 and res.quality[2] > 0.6
+
+
+def test_gravity_direction_follows_the_object_pose(box, cup):
+    # Rolled 90 degrees about world x the box's top face (object +z) faces world -y: a grasp
+    # there holds gravity by friction with a 25 mm lever arm to the COM, m g 0.025 = 0.245 N m
+    # > tau_max = 0.083 N m, so it drops.
+    T = make_transform(exp_so3([[np.pi / 2, 0, 0]])[0])
+    g = top_grasps([0.0])
+    upright = compute_robust_wrench_resistance(box, g, cup, 50, np.random.default_rng(4))
+    rolled = compute_robust_wrench_resistance(
+        box, g, cup, 50, np.random.default_rng(4), T_world_object=T
+    )
+    assert upright[0] > 0.6 and rolled[0] == 0.0
+
+
+def test_degenerate_grasps_give_zero_quality_and_the_rest_is_computed(box, cup):
+    g = SuctionGrasps.from_arrays(
+        [[0, 0, TOP], [0, 0, TOP], [np.nan, 0, 0], [0, 0, TOP + 0.05], [0.001, 0, TOP]],
+        [DOWN, [0, 0, 0], DOWN, DOWN, DOWN],
+    )
+    res = compute_robustness(box, g, cup, num_samples=50, rng=np.random.default_rng(5))
+    assert res.valid.tolist() == [True, False, False, False, True]
+    assert np.all(np.isfinite(res.quality)) and np.all((res.quality >= 0) & (res.quality <= 1))
+    np.testing.assert_array_equal(res.quality[1:4], 0.0)
+    assert res.quality[0] > 0.6 and res.quality[4] > 0.6
+
+
+def test_reproducible_and_default_rng(box, cup):
+    g = top_grasps([0.0, 0.02])
+    a = compute_robust_wrench_resistance(box, g, cup, 20, np.random.default_rng(9))
+    b = compute_robust_wrench_resistance(box, g, cup, 20, np.random.default_rng(9))
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(
+        compute_robust_wrench_resistance(box, g, cup), compute_robust_wrench_resistance(box, g, cup)
+    )
+    assert len(compute_robustness(box, SuctionGrasps.empty(), cup)) == 0
+
+
+def test_truncated_normal_friction():
+    rng = np.random.default_rng(6)
+    mu = sample_truncated_normal(0.5, 0.1, 0.0, 1.0, 50_000, rng)
+    assert mu.min() >= 0 and mu.max() <= 1
+    assert mu.mean() == pytest.approx(0.5, abs=0.003) and mu.std() == pytest.approx(0.1, rel=0.02)
+    # Heavy truncation: compare with scipy's truncated normal moments.
+    mu = sample_truncated_normal(0.9, 0.3, 0.0, 1.0, 50_000, rng)
+    ref = truncnorm((0 - 0.9) / 0.3, (1 - 0.9) / 0.3, loc=0.9, scale=0.3)
+    assert mu.max() <= 1.0
+    assert mu.mean() == pytest.approx(ref.mean(), abs=0.004)
+    assert mu.std() == pytest.approx(ref.std(), rel=0.03)
+
+
+def test_perturbation_validation():
+    with pytest.raises(ConfigError, match="grasp_point_m=-0.001"):
+        Perturbations(grasp_point_m=-1e-3)
+    with pytest.raises(ConfigError, match="friction_mean"):
+        Perturbations(friction_mean=1.5)
+    with pytest.raises(ConfigError, match="num_samples"):
+        compute_robustness(None, top_grasps([0.0]), num_samples=0)
