@@ -449,3 +449,28 @@ def test_dynamic_geometry_keeps_concavities(l_part, collision, z_lo, z_hi):
         )[0]
     assert hit[0] == world.object_id
     assert z_lo < hit[3][2] < z_hi
+
+
+def test_trace_follows_the_tool_path(box200):
+    from evaluation.sim import PHASES, simulate_trial
+
+    out, trace = simulate_trial(
+        box200, resting(box200), top_down(0.0, 0.0, 0.05), record_trace=True
+    )
+    assert out.success and trace is not None
+    k = len(trace.time_s)
+    assert trace.loads.shape == (k, 4) and trace.object_poses.shape == (k, 4, 4)
+    assert k * (1.0 / 240.0) == pytest.approx(out.sim_time_s)
+    assert [PHASES[i] for i in np.unique(trace.phase)] == ["lift", "transport", "hold"]
+    # The object rides rigidly with the tool: its centre ends 10 cm up and 30 cm along +y.
+    start, end = trace.object_poses[0][:3, 3], trace.object_poses[-1][:3, 3]
+    np.testing.assert_allclose(end - start, [0.0, 0.30, 0.10], atol=2e-3)
+    contact = np.array(out.seal_details["contact_point"])
+    np.testing.assert_allclose(trace.tool_positions[-1] - contact, [0, 0.3, 0.1], atol=1e-9)
+    assert trace.judged[-1] and not trace.judged[0]
+    assert trace.loads[trace.judged, 0].max() == pytest.approx(out.max_pull_force_n)
+    # Unsealed grasps reach no lift and record no trace.
+    assert (
+        simulate_trial(box200, resting(box200), top_down(0.03, 0, 0.05), record_trace=True)[1]
+        is None
+    )
