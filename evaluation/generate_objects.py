@@ -31,6 +31,7 @@ import io
 import json
 import logging
 import os
+import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -592,6 +593,23 @@ def create_ellipsoid(radii_m, subdivisions):
     return mesh
 
 
+def create_dimpled_sphere(radius_m, num_dimples, dimple_radius_m, dimple_depth_m, subdivisions):
+    """A golf-ball-like sphere: ``num_dimples`` spherical dimples on a Fibonacci lattice."""
+    trimesh = _trimesh()
+    ball = trimesh.creation.icosphere(subdivisions=int(subdivisions), radius=radius_m)
+    k = np.arange(num_dimples) + 0.5
+    z = 1 - 2 * k / num_dimples
+    phi = np.pi * (1 + np.sqrt(5)) * k
+    rho = np.sqrt(1 - z**2)
+    directions = np.column_stack([rho * np.cos(phi), rho * np.sin(phi), z])
+    centres = directions * (radius_m + dimple_radius_m - dimple_depth_m)
+    cutters = [
+        _translated(trimesh.creation.icosphere(subdivisions=1, radius=dimple_radius_m), c)
+        for c in centres
+    ]
+    return _difference(ball, cutters)
+
+
 def create_torus(major_radius_m, minor_radius_m, major_sections, minor_sections):
     """A torus lying in the xy plane."""
     return _trimesh().creation.torus(
@@ -734,6 +752,7 @@ GENERATORS: dict[str, Callable] = {
         create_corrugated_block,
         create_knurled_cylinder,
         create_ellipsoid,
+        create_dimpled_sphere,
         create_torus,
         create_bumpy_block,
         create_wavy_block,
@@ -1213,6 +1232,17 @@ def build_recipes(rng: np.random.Generator) -> list[ObjectRecipe]:
     add("sphere_17mm", a, "create_ellipsoid", PRINTED, radii_m=[0.017] * 3, subdivisions=3)
     add("ellipsoid", a, "create_ellipsoid", PRINTED, radii_m=[0.03, 0.02, 0.015], subdivisions=3)
     add(
+        "dimpled_sphere",
+        a,
+        "create_dimpled_sphere",
+        PRINTED,
+        radius_m=0.024,
+        num_dimples=60,
+        dimple_radius_m=0.006,
+        dimple_depth_m=0.0025,
+        subdivisions=3,
+    )
+    add(
         "torus",
         a,
         "create_torus",
@@ -1228,10 +1258,10 @@ def build_recipes(rng: np.random.Generator) -> list[ObjectRecipe]:
         "create_bumpy_block",
         PRINTED,
         extents_m=[0.08, 0.08, 0.03],
-        num_bumps=30,
-        bump_height_m=0.006,
-        bump_width_m=0.005,
-        grid=[32, 32],
+        num_bumps=90,
+        bump_height_m=0.005,
+        bump_width_m=0.0035,
+        grid=[36, 36],
         seed=int(rng.integers(2**31)),
     )
     add(
@@ -1388,6 +1418,16 @@ def to_obj_text(mesh, header: Sequence[str] = ()) -> str:
     return buf.getvalue().replace("v -0.00000000", "v 0.00000000")
 
 
+def to_manifest_text(manifest: dict) -> str:
+    """The manifest as indented JSON with lists of numbers kept on one line."""
+    text = json.dumps(manifest, indent=1)
+    flat = re.compile(r"\[\s+([-+0-9.eE,\s]+?)\s+\]")
+    return (
+        flat.sub(lambda m: "[" + ", ".join(v.strip() for v in m.group(1).split(",")) + "]", text)
+        + "\n"
+    )
+
+
 def _write_atomic(path: Path, text: str) -> None:
     tmp = path.with_suffix(path.suffix + ".tmp")
     tmp.write_text(text)
@@ -1499,7 +1539,7 @@ def generate_objects(
         "frame": "origin at the centre of mass (uniform density volume centroid)",
         "objects": entries,
     }
-    _write_atomic(out / "manifest.json", json.dumps(manifest, indent=1) + "\n")
+    _write_atomic(out / "manifest.json", to_manifest_text(manifest))
     return manifest, objects
 
 
