@@ -190,9 +190,12 @@ class KnownModelPlanner(Planner):
 
 _COMMON_DOC = """
     num_candidates : int
-        Surface samples drawn per plan (before the reachability filter).
+        Surface samples drawn per plan, before the reachability filter (which keeps roughly
+        10-40 % of them: the faces turned up towards the camera).
     max_approach_angle_deg : float
-        Largest angle between the approach and straight down (or the optical axis).
+        Largest angle between the approach and straight down (or the optical axis). The default,
+        60 degrees, is the simulated judge's reachability limit
+        (``evaluation.sim.JudgeConfig.max_approach_angle_deg``).
     approach_reference : {"down", "camera"}
     min_height_m : float
         Smallest grasp point height above the table.
@@ -232,8 +235,8 @@ class PC3DPlanner(KnownModelPlanner):
     def __init__(
         self,
         *,
-        num_candidates: int = 200,
-        max_approach_angle_deg: float = 30.0,
+        num_candidates: int = 300,
+        max_approach_angle_deg: float = 60.0,
         approach_reference: str = "down",
         min_height_m: float = 0.002,
         check_visibility: bool = True,
@@ -336,8 +339,8 @@ class SpringStretchPlanner(KnownModelPlanner):
     def __init__(
         self,
         *,
-        num_candidates: int = 200,
-        max_approach_angle_deg: float = 30.0,
+        num_candidates: int = 300,
+        max_approach_angle_deg: float = 60.0,
         approach_reference: str = "down",
         min_height_m: float = 0.002,
         check_visibility: bool = True,
@@ -372,8 +375,8 @@ class WrenchResistancePlanner(KnownModelPlanner):
     def __init__(
         self,
         *,
-        num_candidates: int = 200,
-        max_approach_angle_deg: float = 30.0,
+        num_candidates: int = 300,
+        max_approach_angle_deg: float = 60.0,
         approach_reference: str = "down",
         min_height_m: float = 0.002,
         check_visibility: bool = True,
@@ -433,8 +436,8 @@ class RobustWrenchResistancePlanner(KnownModelPlanner):
     def __init__(
         self,
         *,
-        num_candidates: int = 200,
-        max_approach_angle_deg: float = 30.0,
+        num_candidates: int = 300,
+        max_approach_angle_deg: float = 60.0,
         approach_reference: str = "down",
         min_height_m: float = 0.002,
         check_visibility: bool = True,

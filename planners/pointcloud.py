@@ -283,6 +283,42 @@ def compute_object_cloud(obs: Observation, rng: np.random.Generator | None = Non
     return ObjectCloud(mask, points, points.mean(axis=0), cKDTree(points))
 
 
+CROP_PAD_PX = 8
+"""Pixels kept around the object's bounding box when sampling candidates on a crop."""
+
+
+def crop_to_mask(depth, mask: np.ndarray, pad_px: int = CROP_PAD_PX):
+    """The depth image cropped to the mask's bounding box plus ``pad_px``.
+
+    Returns
+    -------
+    crop : DepthImage
+        Same camera pose, intrinsics with the principal point shifted, mask cropped.
+    offset : (2,) float64
+        ``(u0, v0)`` to add to crop pixels to get full-image pixels.
+    """
+    from suctionkit.camera import CameraIntrinsics
+    from suctionkit.image import DepthImage
+
+    rows, cols = np.nonzero(mask)
+    h, w = mask.shape
+    r0, r1 = max(rows.min() - pad_px, 0), min(rows.max() + pad_px + 1, h)
+    c0, c1 = max(cols.min() - pad_px, 0), min(cols.max() + pad_px + 1, w)
+    intr = depth.intrinsics
+    cropped = CameraIntrinsics(
+        intr.fx, intr.fy, intr.cx - c0, intr.cy - r0, int(c1 - c0), int(r1 - r0)
+    )
+    normals = depth.normals_camera
+    crop = DepthImage(
+        depth.depth_m[r0:r1, c0:c1],
+        cropped,
+        depth.T_world_camera,
+        mask[r0:r1, c0:c1],
+        None if normals is None else normals[r0:r1, c0:c1],
+    )
+    return crop, np.array([c0, r0], dtype=np.float64)
+
+
 class PointCloudPlanner(Planner):
     """Shared machinery of the point-cloud baselines (not registered itself)."""
 
@@ -317,14 +353,36 @@ class PointCloudPlanner(Planner):
             return SuctionGrasps.empty("camera")
         from suctionkit.candidates import sample_image_grasps
 
-        return sample_image_grasps(
-            obs.depth,
+        depth, mask = obs.depth, context.mask.copy()
+        h, w = mask.shape
+        m = int(self.margin_px)
+        if m > 0:
+            interior = np.zeros_like(mask)
+            interior[m : h - m, m : w - m] = True
+            mask &= interior
+        if not mask.any():
+            return SuctionGrasps.empty("camera")
+        # Sample on a crop around the object: normals are estimated only where they are needed
+        # (the full-image estimate dominated the planning time). Same camera, shifted principal
+        # point, so camera-frame points are unchanged; pixels are shifted back afterwards.
+        crop, offset = crop_to_mask(depth, mask, CROP_PAD_PX)
+        grasps = sample_image_grasps(
+            crop,
             self.num_candidates,
             rng,
-            mask=context.mask,
+            mask=crop.mask,
             max_approach_angle_deg=self.max_approach_angle_deg,
-            margin_px=self.margin_px,
+            margin_px=0,
         )
+        if grasps.pixels is not None:
+            grasps = SuctionGrasps(
+                grasps.points,
+                grasps.approaches,
+                grasps.frame,
+                grasps.qualities,
+                grasps.pixels + offset,
+            )
+        return grasps
 
     def _planarity(self, context: ObjectCloud, grasps_camera: SuctionGrasps) -> PlanarityResult:
         cup = self._cup()

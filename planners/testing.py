@@ -12,6 +12,7 @@ can call it in their own test suites; suctionkit runs it over every registered p
 from __future__ import annotations
 
 import copy
+import inspect
 import logging
 
 import numpy as np
@@ -167,6 +168,15 @@ def _check_plan(plan, obs: Observation, label: str) -> None:
         assert plan.grasp.qualities is not None and plan.grasp.qualities[0] == plan.quality
 
 
+def _same_value(a, b) -> bool:
+    if a is b:
+        return True
+    try:
+        return bool(np.all(a == b)) and type(a) is type(b)
+    except Exception:
+        return False
+
+
 def _same_plan(a: GraspPlan, b: GraspPlan) -> bool:
     return (
         len(a.candidates) == len(b.candidates)
@@ -214,6 +224,19 @@ def check_planner(planner: Planner, obs: Observation | None = None, seed: int = 
     clone = type(planner)(**copy.deepcopy(params))
     assert repr(clone) == repr(planner), (
         f"{label}: __init__ must store its hyperparameters unchanged ({clone!r} != {planner!r})"
+    )
+    defaults = {
+        p.name: p.default
+        for p in inspect.signature(type(planner).__init__).parameters.values()
+        if p.name in params
+    }
+    missing = sorted(k for k, v in defaults.items() if v is inspect.Parameter.empty)
+    assert not missing, f"{label}: hyperparameters {missing} need defaults"
+    fresh = type(planner)().get_params()
+    changed = sorted(k for k, v in defaults.items() if not _same_value(fresh[k], v))
+    assert not changed, (
+        f"{label}: __init__ must store its hyperparameters unchanged; {changed} differ from "
+        "their defaults"
     )
 
     if obs is None:

@@ -403,3 +403,110 @@ def test_wrench_resistance_top_centre_holds_edges_do_not_and_ties_prefer_low_str
     assert np.all(
         planners.create("wrench_resistance").plan(sphere_obs, rng=7).candidates.qualities == 0
     )
+
+
+def test_robust_wrench_resistance_prefers_the_box_centre(box_obs, sphere_obs):
+    p = planners.create("robust_wrench_resistance", num_candidates=300)
+    plan = p.plan(box_obs, rng=8)
+    q = plan.candidates.qualities
+    # Values are fractions of the 10 perturbed samples.
+    assert np.allclose(q * 10, np.round(q * 10))
+    edge = _edge_distance(plan.candidates.points)
+    assert np.all(q[edge < R - 2e-3] <= 0.2)  # over the edge: (almost) never seals
+    # Head-on above the centre of mass most perturbed samples seal and hold.
+    centre = SuctionGrasps.from_arrays([[0.0, 0.0, 0.03]], [[0, 0, -1]], frame="world")
+    assert p.score(box_obs, centre)[0] >= 0.6
+    assert plan.quality >= 0.6
+    assert np.linalg.norm(plan.grasp.points[0, :2]) < 0.015
+    sphere = planners.create("robust_wrench_resistance").plan(sphere_obs, rng=8)
+    assert np.all(sphere.candidates.qualities == 0.0)
+
+
+# ----------------------------------------------------------------------------- conformance
+@pytest.fixture(scope="module")
+def conformance_obs():
+    from planners.testing import create_test_observation
+
+    return create_test_observation(rng=np.random.default_rng(11))
+
+
+@pytest.mark.parametrize("name", sorted(planners.available()))
+def test_every_registered_planner_passes_check_planner(name, conformance_obs):
+    from planners.testing import check_planner
+
+    plan = check_planner(planners.create(name), conformance_obs)
+    assert plan.planner == name
+
+
+@pytest.mark.parametrize(
+    "name", [n for n in sorted(planners.available()) if not planners.create(n).requires_model]
+)
+def test_point_cloud_planners_conform_without_camera_pose_or_mask(name, conformance_obs):
+    from planners.testing import check_planner
+    from suctionkit.image import DepthImage
+
+    d = conformance_obs.depth
+    # No pose, no mask: segmentation by RANSAC on the table plane, camera-frame plans.
+    obs = Observation(DepthImage(d.depth_m, d.intrinsics, None, None, d.normals_camera))
+    plan = check_planner(planners.create(name), obs)
+    assert plan.frame == "camera"
+
+
+class _GlobalRandomPlanner(planners.Planner):
+    """Ignores its rng (uses NumPy's global state): not reproducible."""
+
+    def __init__(self, *, num_candidates: int = 5):
+        self.num_candidates = num_candidates
+
+    def _sample_candidates(self, obs, context, rng):
+        pts = np.random.uniform(-0.01, 0.01, size=(self.num_candidates, 3)) + [0, 0, 0.03]  # noqa: NPY002
+        return SuctionGrasps.from_arrays(pts, [[0, 0, -1]] * self.num_candidates, frame="world")
+
+    def _score(self, obs, context, grasps):
+        return np.full(len(grasps), 0.5), {}
+
+
+class _MutatingPlanner(_GlobalRandomPlanner):
+    """Deterministic, but writes into the observation's depth image."""
+
+    def _sample_candidates(self, obs, context, rng):
+        obs.depth.depth_m[0, 0] += 0.01
+        pts = rng.uniform(-0.01, 0.01, size=(self.num_candidates, 3)) + [0, 0, 0.03]
+        return SuctionGrasps.from_arrays(pts, [[0, 0, -1]] * self.num_candidates, frame="world")
+
+
+class _NoEmptyScenePlanner(_GlobalRandomPlanner):
+    """Reproducible and consistent, but plans grasps in thin air on an empty table."""
+
+    def _sample_candidates(self, obs, context, rng):
+        pts = rng.uniform(-0.01, 0.01, size=(self.num_candidates, 3)) + [0, 0, 0.03]
+        return SuctionGrasps.from_arrays(pts, [[0, 0, -1]] * self.num_candidates, frame="world")
+
+
+class _InconsistentScorePlanner(_NoEmptyScenePlanner):
+    """Overrides score() with another formula than plan() uses."""
+
+    def score(self, obs, grasps):
+        return np.full(len(grasps), 0.25)
+
+
+class _ChangesParamsPlanner(_NoEmptyScenePlanner):
+    def __init__(self, *, num_candidates: int = 5):
+        self.num_candidates = max(num_candidates, 6)
+
+
+@pytest.mark.parametrize(
+    "cls, message",
+    [
+        (_GlobalRandomPlanner, "same seed differ"),
+        (_MutatingPlanner, "mutated the observation's depth_m"),
+        (_InconsistentScorePlanner, "score\\(\\) on the plan's candidates differs"),
+        (_NoEmptyScenePlanner, "empty scene gave a plan"),
+        (_ChangesParamsPlanner, "must store its hyperparameters unchanged"),
+    ],
+)
+def test_check_planner_catches_broken_planners(cls, message):
+    from planners.testing import check_planner, create_test_observation
+
+    with pytest.raises(AssertionError, match=message):
+        check_planner(cls(), create_test_observation(known_pose=False))
