@@ -13,6 +13,8 @@ import trimesh
 from evaluation import generate_objects as gen
 from evaluation.objectsets import (
     DEFAULT_ROOT,
+    NUM_RANDOM_URDFS,
+    PYBULLET_NAMED,
     ObjectSet,
     ObjectSpec,
     _closed_union,
@@ -358,3 +360,22 @@ def test_urdf_without_a_positive_mass_is_refused(tmp_path):
     trimesh.creation.box((0.05, 0.05, 0.05)).export(tmp_path / "box.obj")
     with pytest.raises(ValueError, match="positive mass"):
         _parse_urdf_spec("thing", _write_urdf(tmp_path, "box.obj", mass="0"), tmp_path)
+
+
+def test_every_named_pybullet_object_loads_as_a_closed_volume():
+    named = load_pybullet_objects(include_random=False)
+    objects = named.load_all(skip_invalid=False)
+    assert len(objects) == len(named) >= 9
+    for obj, spec in zip(objects, named):
+        assert obj.trimesh.is_volume, spec.name
+        assert obj.mass_kg == pytest.approx(spec.mass_kg)
+        assert 0.01 < obj.extents.max() < 0.25, spec.name
+
+
+@pytest.mark.slow
+def test_nearly_all_random_urdfs_load_and_the_rest_are_skipped_with_a_warning(caplog):
+    with caplog.at_level(logging.WARNING, logger="evaluation.objectsets"):
+        valid = load_pybullet_objects(validate=True)
+    skipped = NUM_RANDOM_URDFS + len(PYBULLET_NAMED) - len(valid)
+    assert len(valid) >= 980
+    assert caplog.text.count("skipping pybullet object") == skipped
