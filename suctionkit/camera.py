@@ -218,6 +218,12 @@ class CameraIntrinsics:
             height=height,
         )
 
+    def crop(self, u0: int, v0: int, width: int, height: int) -> CameraIntrinsics:
+        """Intrinsics of the sub-image whose top-left pixel is ``(u0, v0)`` in this image."""
+        return CameraIntrinsics(
+            self.fx, self.fy, self.cx - u0, self.cy - v0, int(width), int(height)
+        )
+
     # ---------------------------------------------------------------- projection
     def project(self, points) -> np.ndarray:
         """Pixel coordinates of camera-frame points.

@@ -31,21 +31,28 @@ def compute_candidate_mask(
     mask: np.ndarray,
     max_approach_angle_deg: float = MAX_APPROACH_ANGLE_DEG,
     margin_px: int = MARGIN_PX,
+    offset_px: tuple[int, int] = (0, 0),
+    full_shape: tuple[int, int] | None = None,
 ) -> np.ndarray:
-    """(H, W) bool: pixels where a candidate may be sampled.
+    """(h, w) bool: pixels where a candidate may be sampled.
 
     Object pixel, valid depth, finite normal facing the camera with approach ``-normal`` within
-    ``max_approach_angle_deg`` of the optical axis, and at least ``margin_px`` from the border.
+    ``max_approach_angle_deg`` of the optical axis, and at least ``margin_px`` from the border
+    of the full image. ``depth``, ``normals`` and ``mask`` may be a window of a larger image of
+    ``full_shape`` whose top-left pixel is ``offset_px = (u0, v0)``.
     """
-    H, W = depth.shape
+    h, w = depth.shape
+    H, W = full_shape if full_shape is not None else (h, w)
+    u0, v0 = offset_px
     cos_limit = np.cos(np.deg2rad(max_approach_angle_deg))
     with np.errstate(invalid="ignore"):
         # approach = -normal; its angle to the optical axis z is arccos(-n_z).
         ok = mask & depth.valid_mask & (-normals[..., 2] >= cos_limit)
     if margin_px > 0:
-        border = np.zeros((H, W), dtype=bool)
-        border[margin_px : H - margin_px, margin_px : W - margin_px] = True
-        ok &= border
+        rows = np.arange(v0, v0 + h)
+        cols = np.arange(u0, u0 + w)
+        ok &= ((rows >= margin_px) & (rows < H - margin_px))[:, None]
+        ok &= ((cols >= margin_px) & (cols < W - margin_px))[None, :]
     return ok
 
 
@@ -106,25 +113,49 @@ def sample_image_grasps(
         raise DepthError("sample_image_grasps: the object mask is empty")
     if normals is None:
         normals = depth.normals_camera
+    if normals is not None:
+        normals = np.asarray(normals)
+        if normals.shape != depth.shape + (3,):
+            raise DepthError(f"normals have shape {normals.shape}, expected {depth.shape + (3,)}")
+    # Work in the window around the mask (plus room for the normal estimate's stencil).
+    H, W = depth.shape
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    pad = int(np.ceil(3 * normal_smoothing_px)) + 2
+    v0, v1 = max(rows[0] - pad, 0), min(rows[-1] + 1 + pad, H)
+    u0, u1 = max(cols[0] - pad, 0), min(cols[-1] + 1 + pad, W)
+    window = depth.crop(v0, v1, u0, u1)
     if normals is None:
-        normals = compute_normals_from_depth(depth, smoothing_px=normal_smoothing_px)
-    normals = np.asarray(normals)
-    if normals.shape != depth.shape + (3,):
-        raise DepthError(f"normals have shape {normals.shape}, expected {depth.shape + (3,)}")
-    ok = compute_candidate_mask(depth, normals, mask, max_approach_angle_deg, int(margin_px))
+        if not window.valid_mask.any():
+            return _empty()
+        normals_w = compute_normals_from_depth(window, smoothing_px=normal_smoothing_px)
+    else:
+        normals_w = normals[v0:v1, u0:u1]
+    ok = compute_candidate_mask(
+        window,
+        normals_w,
+        mask[v0:v1, u0:u1],
+        max_approach_angle_deg,
+        int(margin_px),
+        offset_px=(u0, v0),
+        full_shape=(H, W),
+    )
     flat = np.flatnonzero(ok)
     if len(flat) == 0 or n == 0:
         if len(flat) == 0:
             log.debug("sample_image_grasps: no pixel qualifies")
-        return SuctionGrasps(np.zeros((0, 3)), np.zeros((0, 3)), "camera", pixels=np.zeros((0, 2)))
+        return _empty()
     if len(flat) > n:
         flat = rng.choice(flat, size=int(n), replace=False)
     else:
         flat = rng.permutation(flat)
-    rows, cols = np.divmod(flat, depth.width)
-    pixels = np.stack([cols, rows], axis=1).astype(np.float64)
-    z = depth.depth_m[rows, cols].astype(np.float64)
+    r, c = np.divmod(flat, u1 - u0)
+    pixels = np.stack([c + u0, r + v0], axis=1).astype(np.float64)
+    z = window.depth_m[r, c].astype(np.float64)
     points = depth.intrinsics.deproject(pixels, z)
-    approaches = -normals[rows, cols].astype(np.float64)
+    approaches = -normals_w[r, c].astype(np.float64)
     approaches /= np.linalg.norm(approaches, axis=1, keepdims=True)
     return SuctionGrasps(points, approaches, frame="camera", pixels=pixels)
+
+
+def _empty() -> SuctionGrasps:
+    return SuctionGrasps(np.zeros((0, 3)), np.zeros((0, 3)), "camera", pixels=np.zeros((0, 2)))

@@ -317,6 +317,21 @@ class DepthImage:
             self.depth_m, self.intrinsics, self.T_world_camera, self.mask, normals_camera
         )
 
+    def crop(self, v0: int, v1: int, u0: int, u1: int) -> DepthImage:
+        """The sub-image of rows ``v0:v1`` and columns ``u0:u1`` (views, not copies), with
+        cropped intrinsics and the same camera pose. It may hold no valid pixel."""
+        H, W = self.shape
+        v0, v1, u0, u1 = max(0, int(v0)), min(H, int(v1)), max(0, int(u0)), min(W, int(u1))
+        if v0 >= v1 or u0 >= u1:
+            raise DepthError(f"crop rows {v0}:{v1}, columns {u0}:{u1} is empty in a {H}x{W} image")
+        return DepthImage._from_trusted(
+            self.depth_m[v0:v1, u0:u1],
+            self.intrinsics.crop(u0, v0, u1 - u0, v1 - v0),
+            self.T_world_camera,
+            None if self.mask is None else self.mask[v0:v1, u0:u1],
+            None if self.normals_camera is None else self.normals_camera[v0:v1, u0:u1],
+        )
+
     def to_points_camera(self) -> np.ndarray:
         """(H, W, 3) float32 camera-frame points, NaN where depth is missing."""
         depth = np.where(self.valid_mask, self.depth_m, np.float32(np.nan))

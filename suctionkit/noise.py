@@ -145,9 +145,18 @@ def sample_gp_noise(
         return field * np.float32(noise.gp_sigma_m)
     up = cv2.resize(field, (W, H), interpolation=cv2.INTER_CUBIC)
     if noise.gp_preserve_std:
-        up /= _interp_std((H, W), coarse)
-    up *= np.float32(noise.gp_sigma_m)
+        up *= _gain((H, W), coarse, float(noise.gp_sigma_m))
+    else:
+        up *= np.float32(noise.gp_sigma_m)
     return up
+
+
+@lru_cache(maxsize=32)
+def _gain(shape: tuple[int, int], coarse: tuple[int, int], sigma: float) -> np.ndarray:
+    """(H, W) float32 ``sigma / std`` of the upsampled unit field (one multiply per pixel)."""
+    gain = (np.float32(sigma) / _interp_std(shape, coarse)).astype(np.float32)
+    gain.setflags(write=False)
+    return gain
 
 
 def apply_depth_noise(depth, rng: np.random.Generator, noise: DepthNoise = DepthNoise()):

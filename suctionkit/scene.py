@@ -65,9 +65,22 @@ class Scene:
         return transform_points(self.poses[index], self.objects[index].vertices)
 
     @cached_property
+    def bounds_world(self) -> np.ndarray:
+        """(K, 2, 3) float64 world-frame axis-aligned bounds (min, max corner) of each object."""
+        if not self.objects:
+            return np.zeros((0, 2, 3))
+        return np.stack(
+            [
+                np.stack([v.min(axis=0), v.max(axis=0)])
+                for v in (self.vertices_world(i) for i in range(len(self)))
+            ]
+        )
+
+    @cached_property
     def raycasting_scene(self):
-        """An Open3D ``RaycastingScene`` of the objects (geometry ids ``0..K-1``) and the
-        table (id ``K``), built once per scene."""
+        """An Open3D ``RaycastingScene`` of the objects in the world frame (geometry id ``k``
+        for object ``k``), built once per scene. The table is not in it: renderers intersect
+        the plane z = 0 analytically."""
         import open3d as o3d
 
         scene = o3d.t.geometry.RaycastingScene()
@@ -75,13 +88,6 @@ class Scene:
             scene.add_triangles(
                 o3d.core.Tensor(self.vertices_world(i).astype(np.float32)),
                 o3d.core.Tensor(obj.faces.astype(np.uint32)),
-            )
-        if self.table_size_m is not None:
-            hx, hy = self.table_size_m[0] / 2, self.table_size_m[1] / 2
-            corners = np.array([[-hx, -hy, 0], [hx, -hy, 0], [hx, hy, 0], [-hx, hy, 0]])
-            scene.add_triangles(
-                o3d.core.Tensor(corners.astype(np.float32)),
-                o3d.core.Tensor(np.array([[0, 1, 2], [0, 2, 3]], dtype=np.uint32)),
             )
         return scene
 

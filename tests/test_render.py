@@ -112,3 +112,42 @@ def test_sample_object_pose_distribution(box, rng):
 def test_scene_validates():
     with pytest.raises(ConfigError, match="poses"):
         Scene((), np.eye(4)[None])
+
+
+def brute_force_render(scene, T):
+    """Every pixel ray cast against the objects and an explicit two-triangle table."""
+    import open3d as o3d
+
+    rs = o3d.t.geometry.RaycastingScene()
+    for i, obj in enumerate(scene.objects):
+        rs.add_triangles(
+            o3d.core.Tensor(scene.vertices_world(i).astype(np.float32)),
+            o3d.core.Tensor(obj.faces.astype(np.uint32)),
+        )
+    hx, hy = scene.table_size_m[0] / 2, scene.table_size_m[1] / 2
+    quad = np.array([[-hx, -hy, 0], [hx, -hy, 0], [hx, hy, 0], [-hx, hy, 0]], np.float32)
+    rs.add_triangles(
+        o3d.core.Tensor(quad), o3d.core.Tensor(np.array([[0, 1, 2], [0, 2, 3]], np.uint32))
+    )
+    dirs = CAM.compute_pixel_rays().reshape(-1, 3).astype(np.float64) @ T[:3, :3].T
+    rays = np.hstack([np.broadcast_to(T[:3, 3], dirs.shape), dirs]).astype(np.float32)
+    hits = rs.cast_rays(o3d.core.Tensor(rays))
+    t = hits["t_hit"].numpy().reshape(480, 640)
+    ids = hits["geometry_ids"].numpy().reshape(480, 640)
+    return np.where(np.isfinite(t), t, 0.0), np.isfinite(t) & (ids < len(scene.objects))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_window_and_analytic_table_match_brute_force(seed):
+    rng = np.random.default_rng(seed)
+    obj = create_sphere(0.03, subdivisions=3, mass_kg=0.1)
+    objs = [obj, obj]
+    poses = [sample_object_pose(o, rng) for o in objs]
+    scene = Scene(tuple(objs), np.stack(poses), table_size_m=(0.6, 0.5))  # edge in view
+    for T in sample_camera_poses(2, rng):
+        im = render_depth(scene, CAM, T)
+        depth, mask = brute_force_render(scene, T)
+        np.testing.assert_array_equal(im.mask, mask)
+        np.testing.assert_allclose(im.depth_m, depth, atol=1e-5)
+        assert (im.depth_m == 0).any()  # the small table's edge is in view
+        assert np.all(np.isnan(im.normals_camera[im.depth_m == 0]))
