@@ -46,7 +46,7 @@ def load_fixture(name: str):
 def make_scene(obj, rng):
     import planners
     from suctionkit.camera import CameraIntrinsics, sample_camera_poses
-    from suctionkit.noise import apply_depth_noise
+    from suctionkit.noise import DepthNoise, apply_depth_noise
     from suctionkit.render import render_depth
     from suctionkit.scene import create_scene, sample_object_pose
 
@@ -55,7 +55,7 @@ def make_scene(obj, rng):
     depth = render_depth(
         create_scene(obj, T_world_object), CameraIntrinsics.primesense(), T_world_camera
     )
-    noisy = apply_depth_noise(depth, rng)
+    noisy = apply_depth_noise(depth, rng, DepthNoise(gamma_enabled=False))
     return planners.Observation(noisy, object_model=obj, T_world_object=T_world_object)
 
 

@@ -26,10 +26,20 @@ Centroid
     the centroid of the segmented object's points (0.5 at 2 cm).
 Planarity-Centroid
     The centroid quality for candidates whose planarity RMS is at most
-    ``planarity_threshold_m`` (1 mm, see above) and a supported disc; other candidates get the
-    centroid quality times ``nonplanar_factor`` (0.1), so that a planar patch beats a
-    non-planar one unless it is more than about ``9 * centroid_scale_m`` farther from the
-    centroid, and a scene without planar patches still ranks by centroid distance.
+    ``planarity_threshold_m`` (1 mm, see above) and a supported disc; rough but supported
+    patches get the centroid quality times ``nonplanar_factor`` (0.1) and unsupported ones
+    (overhanging an edge) times ``nonplanar_factor ** 2``. A planar patch thus beats a rough
+    one unless it is more than about ``9 * centroid_scale_m`` farther from the centroid, and a
+    scene without planar patches still ranks by centroid distance, supported patches first.
+
+Sensor noise
+    The 1 mm defaults suit clean depth (rendered, or a good structured-light sensor at 0.5 m).
+    Under the paper's simulated noise (an additive Gaussian process with sigma = 5 mm, correlated
+    over ~4 px) a flat face measures 3-5 mm RMS from the approach plane and 2-3 mm from the
+    fitted plane over the 7.5 mm disc: millimetre-scale planarity is below what such an image
+    resolves, every supported patch counts as rough, and Planarity-Centroid ranks by centroid
+    distance among supported patches. Raise ``planarity_threshold_m`` (e.g. 4e-3 with
+    ``plane="fit"``) to match a noisier sensor.
 """
 
 from __future__ import annotations
@@ -228,10 +238,14 @@ def compute_centroid_quality(distance_m: np.ndarray, scale_m: float) -> np.ndarr
 def compute_planarity_centroid_quality(
     rms_error_m, distance_m, threshold_m: float, centroid_scale_m: float, nonplanar_factor: float
 ) -> np.ndarray:
-    """Centroid quality, scaled by ``nonplanar_factor`` where ``rms > threshold`` (or inf)."""
-    planar = np.asarray(rms_error_m) <= threshold_m
+    """Centroid quality, times ``nonplanar_factor`` where ``threshold < rms < inf`` (a rough
+    patch) and times ``nonplanar_factor ** 2`` where the footprint is unsupported (rms inf)."""
+    rms = np.asarray(rms_error_m, dtype=np.float64)
     q = compute_centroid_quality(distance_m, centroid_scale_m)
-    return np.where(planar, q, nonplanar_factor * q)
+    factor = np.where(
+        rms <= threshold_m, 1.0, np.where(np.isfinite(rms), nonplanar_factor, nonplanar_factor**2)
+    )
+    return q * factor
 
 
 @dataclass(frozen=True, eq=False)
@@ -503,7 +517,7 @@ class PlanarityCentroidPlanner(PointCloudPlanner):
     centroid_scale_m : float
         Distance at which the centroid quality is 0.5.
     nonplanar_factor : float
-        Multiplies the centroid quality of non-planar patches.
+        Multiplies the centroid quality of rough patches (its square: unsupported ones).
     """
 
     def __init__(

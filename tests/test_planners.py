@@ -141,8 +141,8 @@ def test_quality_mappings():
     q = compute_planarity_centroid_quality(
         np.array([0.0, 2e-3, np.inf, 5e-4]), np.array([0.04, 0.0, 0.0, 0.02]), 1e-3, 0.02, 0.1
     )
-    # planar at 4 cm: 1/3; non-planar at the centroid: 0.1; unsupported: 0.1; planar at 2 cm: 0.5
-    assert q == pytest.approx([1 / 3, 0.1, 0.1, 0.5])
+    # planar at 4 cm: 1/3; rough at the centroid: 0.1; unsupported: 0.01; planar at 2 cm: 0.5
+    assert q == pytest.approx([1 / 3, 0.1, 0.01, 0.5])
 
 
 # ----------------------------------------------------------------------------- interface
