@@ -80,6 +80,8 @@ class CupRays:
     offsets: np.ndarray
     interior_vertex: np.ndarray
     rim_fraction: np.ndarray
+    homogeneous: np.ndarray
+    """(K, 4) float32 rows ``(x, y, 1, 1)`` used to build rays with one matrix product."""
 
     @property
     def num_rays(self) -> int:
@@ -101,9 +103,10 @@ def _cup_rays(radius_m: float, num_vertices: int, num_spring_samples: int) -> Cu
     nxt = np.roll(vertices, -1, axis=0)
     rim = vertices[:, None] * (1.0 - fraction[:, None]) + nxt[:, None] * fraction[:, None]
     offsets = np.concatenate([np.zeros((1, 2)), interior, rim.reshape(-1, 2)])
-    for arr in (offsets, interior_vertex, fraction):
+    homogeneous = np.concatenate([offsets, np.ones((len(offsets), 2))], axis=1).astype(np.float32)
+    for arr in (offsets, interior_vertex, fraction, homogeneous):
         arr.setflags(write=False)
-    return CupRays(offsets=offsets, interior_vertex=interior_vertex, rim_fraction=fraction)
+    return CupRays(offsets, interior_vertex, fraction, homogeneous)
 
 
 def compute_cup_rays(cup: SuctionCup) -> CupRays:
@@ -316,16 +319,17 @@ def compute_seal_core(
     radius = obj.bounding_radius_m
     standoff = np.maximum(np.einsum("ij,ij->i", p - com, v) + radius + cup.height_m, cup.height_m)
     base = p - standoff[:, None] * v
-    origins = (
-        base[:, None, :]
-        + rays.offsets[None, :, 0:1] * frames[:, None, :, 0]
-        + rays.offsets[None, :, 1:2] * frames[:, None, :, 1]
-    )
-    ray_array = np.empty((m, n_rays, 6), dtype=np.float32)
-    ray_array[..., :3] = origins
-    ray_array[..., 3:] = v[:, None, :]
+    # Ray k = (base + off_kx x + off_ky y, v): one (K, 4) @ (M, 4, 6) product in float32 with
+    # rows (off_kx, off_ky, 1, 1) and blocks [[x, 0], [y, 0], [base, 0], [0, v]].
+    blocks = np.zeros((m, 4, 6), dtype=np.float32)
+    blocks[:, 0, :3] = frames[:, :, 0]
+    blocks[:, 1, :3] = frames[:, :, 1]
+    blocks[:, 2, :3] = base
+    blocks[:, 3, 3:] = v
+    ray_array = np.matmul(rays.homogeneous, blocks)  # (M, K, 6)
     if m:
-        hits = obj.raycasting_scene.cast_rays(o3d.core.Tensor(ray_array.reshape(-1, 6)))
+        rays_o3d = o3d.core.Tensor.from_numpy(ray_array.reshape(-1, 6))
+        hits = obj.raycasting_scene.cast_rays(rays_o3d)
         t_hit = hits["t_hit"].numpy().reshape(m, n_rays).astype(np.float64)
     else:
         t_hit = np.zeros((0, n_rays))
@@ -370,9 +374,15 @@ def compute_seal_core(
     cone0 = cup.cone_rest_length_m
     seg = chord / (k + 1)
     with np.errstate(invalid="ignore"):
+        # Perimeter spring i: polyline through its k + 1 rim pieces (planar length seg each).
         rim_flat = rim.reshape(m, n * (k + 1))
-        d_rim = np.roll(rim_flat, -1, axis=1) - rim_flat
-        per_len = np.sqrt(seg * seg + d_rim * d_rim).reshape(m, n, k + 1).sum(axis=2)
+        piece = np.empty_like(rim_flat)
+        np.subtract(rim_flat[:, 1:], rim_flat[:, :-1], out=piece[:, :-1])
+        np.subtract(rim_flat[:, :1], rim_flat[:, -1:], out=piece[:, -1:])
+        np.multiply(piece, piece, out=piece)
+        piece += seg * seg
+        np.sqrt(piece, out=piece)
+        per_len = piece.reshape(m, n, k + 1).sum(axis=2)
         d_flex = np.roll(vert, -2, axis=1) - vert
         flex_len = np.sqrt(flex0 * flex0 + d_flex * d_flex)
         d_cone = vert - apex_depth[:, None]
@@ -387,9 +397,11 @@ def compute_seal_core(
     with np.errstate(invalid="ignore"):
         cone_at_interior = 0.5 * (apex_depth[:, None] + vert[:, rays.interior_vertex])
         hit_interior = np.any(interior < cone_at_interior - clearance, axis=1)
+        # Rim samples between vertices against the cone face's edge (the chord) above them.
         frac = rays.rim_fraction[None, None, 1:]
-        chord_depth = vert[:, :, None] * (1.0 - frac) + np.roll(vert, -1, axis=1)[:, :, None] * frac
-        hit_rim = np.any(rim[:, :, 1:] < chord_depth - clearance, axis=(1, 2))
+        rise = (np.roll(vert, -1, axis=1) - vert)[:, :, None] * frac
+        above = rim[:, :, 1:] - vert[:, :, None] - rise
+        hit_rim = np.any(above < -clearance, axis=(1, 2))
     collision = occluded | hit_interior | hit_rim
 
     reason = np.full(m, SealReason.SEALED, dtype=np.int8)

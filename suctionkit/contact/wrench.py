@@ -257,23 +257,43 @@ def solve_ring_fast(
     a_star = np.empty_like(w)
     a_star[:, :3] = -np.einsum("nji,nj->ni", R, f)
     a_star[:, 3:] = -np.einsum("nji,nj->ni", R, tau - np.cross(d, f))
-    alpha = project_ring(a_star, limits)
-    diff = alpha - a_star
-    residual = np.sum(_apply_G(R, d, diff) ** 2, axis=1)
+    alpha = a_star.copy()
+    residual = np.zeros(len(w))
+    out = np.flatnonzero(~ring_feasible(a_star, limits))
+    if not len(out):
+        return residual, alpha
+    # Infeasible alpha*: bracket the residual with the exact projection, iterate if needed.
+    R, d, a_out, lim = R[out], d[out], a_star[out], limits.take(out)
+    proj = project_ring(a_out, lim)
+    diff = proj - a_out
+    upper = np.sum(_apply_G(R, d, diff) ** 2, axis=1)
     delta2 = np.sum(d * d, axis=1)
-    root = np.sqrt(delta2 * (1.0 + 0.25 * delta2))
-    s_max2 = 1.0 + 0.5 * delta2 + root
+    s_max2 = 1.0 + 0.5 * delta2 + np.sqrt(delta2 * (1.0 + 0.25 * delta2))
     s_min2 = 1.0 / s_max2  # G^{-1} has the same form, so sigma_min = 1 / sigma_max
     lower = s_min2 * np.sum(diff * diff, axis=1)
-    todo = residual > 0.0
+    todo = upper > 0.0
     if not need_residual:
-        todo &= (lower <= TOL.wrench_residual) & (residual > TOL.wrench_residual)
+        todo &= (lower <= TOL.wrench_residual) & (upper > TOL.wrench_residual)
     idx = np.flatnonzero(todo)
     if len(idx):
-        alpha[idx], residual[idx] = _projected_gradient(
-            R[idx], d[idx], a_star[idx], alpha[idx], limits.take(idx), s_max2[idx], s_min2[idx]
+        proj[idx], upper[idx] = _projected_gradient(
+            R[idx], d[idx], a_out[idx], proj[idx], lim.take(idx), s_max2[idx], s_min2[idx]
         )
+    alpha[out], residual[out] = proj, upper
     return residual, alpha
+
+
+def ring_feasible(alpha: np.ndarray, limits: RingLimits) -> np.ndarray:
+    """(N,) bool: contact wrenches ``(N, 6)`` that satisfy every ring constraint exactly."""
+    fn = alpha[:, 2] + limits.vacuum
+    return (
+        (fn >= 0.0)
+        & (np.abs(alpha[:, 0]) <= limits.tangential * fn)
+        & (np.abs(alpha[:, 1]) <= limits.tangential * fn)
+        & (np.abs(alpha[:, 5]) <= limits.torsional * fn)
+        & (np.abs(alpha[:, 3]) <= limits.elastic)
+        & (np.abs(alpha[:, 4]) <= limits.elastic)
+    )
 
 
 def _projected_gradient(R, d, a_star, alpha, limits, s_max2, s_min2):
