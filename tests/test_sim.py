@@ -306,17 +306,20 @@ def test_seal_rejects_a_tilt_beyond_the_bellow_travel():
     assert check.reason[0] == "depth_range"
 
 
-def test_seal_rejects_a_ridge_the_lip_cannot_follow():
-    """A roof ridge of 25 degrees per side: every rim point is on the surface, but the rim
-    leaves its best-fit plane by more than the lip's 1 mm."""
+@pytest.mark.parametrize(("slope_deg", "reason"), [(10.0, "sealed"), (25.0, "rim_not_planar")])
+def test_seal_on_a_roof_ridge_depends_on_lip_conformance(slope_deg, reason):
+    """A roof ridge: every rim point is on the surface and the best-fit plane faces the cup,
+    but the rim points on the ridge line lie tan(slope) r 2/pi below the mean plane: 0.84 mm at
+    10 degrees per side (the 1 mm lip follows it), 2.2 mm at 25 degrees (it does not)."""
     tool = SuctionToolConfig()
     rim_xy, inner_xy = create_cup_pattern(tool)
-    slope = np.tan(np.radians(25.0))
+    slope = np.tan(np.radians(slope_deg))
     rim = 0.05 + slope * np.abs(rim_xy[:, 0])
     inner = 0.05 + slope * np.abs(inner_xy[:, 0])
     check = _seal(tool, rim_xy, inner_xy, rim, inner)
-    assert check.reason[0] == "rim_not_planar"
-    assert check.plane_deviation_m[0] > 1e-3
+    assert check.reason[0] == reason
+    expected = slope * tool.cup_radius_m * 2 / np.pi
+    assert check.plane_deviation_m[0] == pytest.approx(expected, rel=0.02)
 
 
 def test_seal_rejects_a_bump_inside_the_cup():

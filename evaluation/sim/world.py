@@ -43,11 +43,13 @@ class WorldConfig:
     object_table_friction: float = 0.5
     """Coulomb friction between object and table (plastic or cardboard on a laminated table,
     roughly 0.3-0.6)."""
-    rolling_friction: float = 1e-4
-    """Rolling friction coefficient (metres) so that round objects come to rest in finite time;
-    small enough not to hold a cylinder on a slope it would roll down."""
-    spinning_friction: float = 1e-4
-    """Torsional friction coefficient (metres) for the same reason."""
+    rolling_friction: float = 1e-3
+    """Rolling friction coefficient (metres, torque per newton of normal force) so that round
+    objects come to rest within about a second; with 1e-4 a can still rolls at 8 cm/s after
+    3 s. It is higher than hard plastic's rolling resistance (about 0.03 of a 3 cm radius), which
+    shortens how far round objects roll, not where they can rest."""
+    spinning_friction: float = 1e-3
+    """Torsional friction coefficient (metres), for the same reason."""
     restitution: float = 0.0
     """Object-table restitution; plastic parts dropped a few cm barely bounce."""
     collision: str = "vhacd"
