@@ -127,6 +127,7 @@ def main(argv=None) -> int:
             "cpu_count": os.cpu_count(),
             "python": platform.python_version(),
             "platform": platform.platform(),
+            "load_average_1min_at_end": os.getloadavg()[0],
         },
         "results": results,
     }

@@ -214,6 +214,17 @@ class GraspPlan:
         order = np.argsort(-self.candidates.qualities, kind="stable")
         return self.candidates[order[: max(int(k), 0)]]
 
+    def to_dict(self) -> dict:
+        """JSON-ready dict: planner, frame, quality, index, grasp and candidates (lists)."""
+        return {
+            "planner": self.planner,
+            "frame": self.frame,
+            "quality": self.quality,
+            "index": self.index,
+            "grasp": self.grasp.to_dict(),
+            "candidates": self.candidates.to_dict(),
+        }
+
     @classmethod
     def empty(cls, frame: str, planner: str = "") -> GraspPlan:
         e = SuctionGrasps(np.zeros((0, 3)), np.zeros((0, 3)), frame, np.zeros(0))

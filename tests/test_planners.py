@@ -212,6 +212,9 @@ def test_grasp_plan_top_and_empty():
     assert plan.frame == "world" and not plan.is_empty
     e = GraspPlan.empty("camera")
     assert e.is_empty and e.quality is None and len(e.top(3)) == 0
+    d = plan.to_dict()
+    assert d["quality"] == 0.9 and d["index"] == 1 and d["grasp"]["qualities"] == [0.9]
+    assert len(d["candidates"]["points"]) == 3 and d["frame"] == "world"
 
 
 # ----------------------------------------------------------------------------- rendered scenes
