@@ -37,6 +37,8 @@ def best_time(fn, repeats):
 
 
 def bench_object(name, obj, args):
+    import open3d as o3d
+
     from suctionkit.contact import (
         compute_cup_rays,
         compute_robustness,
@@ -44,7 +46,9 @@ def bench_object(name, obj, args):
         compute_wrench_resistance,
         sample_surface_grasps,
     )
+    from suctionkit.contact.seal import compute_cup_ray_array
     from suctionkit.cup import SuctionCup
+    from suctionkit.geometry import compute_frames
 
     cup = SuctionCup()
     rng = np.random.default_rng(0)
@@ -60,6 +64,14 @@ def bench_object(name, obj, args):
         lambda: compute_robustness(obj, grasps, cup, args.samples, np.random.default_rng(1)),
         args.repeats,
     )
+    # Embree's share: cast as many rays of the same pattern as the robust call casts.
+    rows = args.samples + 1
+    pts = np.repeat(grasps.points, rows, axis=0)
+    app = np.repeat(grasps.approaches, rows, axis=0)
+    frames = compute_frames(app, np.random.default_rng(3).uniform(0, 2 * np.pi, len(app)))
+    ray_array, _ = compute_cup_ray_array(obj, pts, app, frames, cup)
+    tensor = o3d.core.Tensor.from_numpy(ray_array.reshape(-1, 6))
+    t_rays, _ = best_time(lambda: obj.raycasting_scene.cast_rays(tensor), args.repeats)
     sub = grasps[: args.qp_grasps]
     sub_seal = compute_seal(obj, sub, cup, rng=np.random.default_rng(2))
     t_qp, qp = best_time(
@@ -79,6 +91,8 @@ def bench_object(name, obj, args):
         "wrench_grasps_per_s": n / t_wrench,
         "robust_grasps_per_s": n / t_robust,
         "robust_rays_per_s": n * (args.samples + 1) * rays / t_robust,
+        "embree_rays_per_s": n * (args.samples + 1) * rays / t_rays,
+        "robust_time_in_cast_rays": t_rays / t_robust,
         "qp_grasps_per_s": qp_rate,
         "qp_subsample": len(sub),
         "fast_over_qp": (n / t_wrench) / qp_rate,
@@ -120,13 +134,15 @@ def main(argv=None):
         ("wrench g/s", "wrench_grasps_per_s", "{:,.0f}"),
         (f"robust J={args.samples} g/s", "robust_grasps_per_s", "{:,.0f}"),
         ("robust Mrays/s", "robust_rays_per_s", "{:.2f}"),
+        ("Embree Mrays/s", "embree_rays_per_s", "{:.2f}"),
+        ("in cast_rays", "robust_time_in_cast_rays", "{:.0%}"),
         ("QP g/s", "qp_grasps_per_s", "{:,.0f}"),
         ("fast/QP", "fast_over_qp", "{:,.0f}x"),
         ("QP agrees", "qp_fast_decisions_agree", "{}"),
         ("sealed", "sealed_fraction", "{:.2f}"),
     ]
     table = [
-        [fmt.format(r[key] / 1e6 if key == "robust_rays_per_s" else r[key]) for _, key, fmt in cols]
+        [fmt.format(r[key] / 1e6 if key.endswith("rays_per_s") else r[key]) for _, key, fmt in cols]
         for r in rows
     ]
     widths = [max(len(h), *(len(t[i]) for t in table)) for i, (h, _, _) in enumerate(cols)]

@@ -314,19 +314,7 @@ def compute_seal_core(
     v = np.where(ok[:, None], approaches / np.where(ok, norms, 1.0)[:, None], [0.0, 0.0, 1.0])
     frames = compute_frames(v, roll_rad)
 
-    # Ray origins: the cup's planar pattern, pushed back along -v behind the whole object.
-    com = np.asarray(obj.center_of_mass, dtype=np.float64)
-    radius = obj.bounding_radius_m
-    standoff = np.maximum(np.einsum("ij,ij->i", p - com, v) + radius + cup.height_m, cup.height_m)
-    base = p - standoff[:, None] * v
-    # Ray k = (base + off_kx x + off_ky y, v): one (K, 4) @ (M, 4, 6) product in float32 with
-    # rows (off_kx, off_ky, 1, 1) and blocks [[x, 0], [y, 0], [base, 0], [0, v]].
-    blocks = np.zeros((m, 4, 6), dtype=np.float32)
-    blocks[:, 0, :3] = frames[:, :, 0]
-    blocks[:, 1, :3] = frames[:, :, 1]
-    blocks[:, 2, :3] = base
-    blocks[:, 3, 3:] = v
-    ray_array = np.matmul(rays.homogeneous, blocks)  # (M, K, 6)
+    ray_array, standoff = compute_cup_ray_array(obj, p, v, frames, cup)
     if m:
         rays_o3d = o3d.core.Tensor.from_numpy(ray_array.reshape(-1, 6))
         hits = obj.raycasting_scene.cast_rays(rays_o3d)
@@ -429,6 +417,46 @@ def compute_seal_core(
         apex_depth=apex_depth,
         stretch=stretch,
     )
+
+
+def compute_cup_ray_array(obj, points, approaches, frames, cup: SuctionCup):
+    """The rays cast for a batch of grasps, ready for ``RaycastingScene.cast_rays``.
+
+    Each grasp's ray pattern (:class:`CupRays`) is pushed back along ``-v`` to a standoff
+    behind the whole object (its bounding sphere plus the cup height), so that the first hit
+    of each ray is the first surface the approaching cup meets.
+
+    Parameters
+    ----------
+    obj : ObjectModel
+    points : (M, 3) float64
+    approaches : (M, 3) float64
+        Unit approaches.
+    frames : (M, 3, 3) float64
+        Cup frames (columns x, y, z = v).
+    cup : SuctionCup
+
+    Returns
+    -------
+    rays : (M, K, 6) float32
+        Origins and unit directions.
+    standoff : (M,) float64
+        Distance from each ray origin to the grasp point's base plane along ``v``.
+    """
+    rays = compute_cup_rays(cup)
+    p, v = points, approaches
+    com = np.asarray(obj.center_of_mass, dtype=np.float64)
+    radius = obj.bounding_radius_m
+    standoff = np.maximum(np.einsum("ij,ij->i", p - com, v) + radius + cup.height_m, cup.height_m)
+    base = p - standoff[:, None] * v
+    # Ray k = (base + off_kx x + off_ky y, v): one (K, 4) @ (M, 4, 6) product in float32 with
+    # rows (off_kx, off_ky, 1, 1) and blocks [[x, 0], [y, 0], [base, 0], [0, v]].
+    blocks = np.zeros((len(p), 4, 6), dtype=np.float32)
+    blocks[:, 0, :3] = frames[:, :, 0]
+    blocks[:, 1, :3] = frames[:, :, 1]
+    blocks[:, 2, :3] = base
+    blocks[:, 3, 3:] = v
+    return np.matmul(rays.homogeneous, blocks), standoff
 
 
 def _to_seal_result(core: SealCore, cup: SuctionCup) -> SealResult:
