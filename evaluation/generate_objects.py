@@ -7,6 +7,9 @@ Its objects were physical; this script builds stand-ins from primitives, boolean
 extrusions of 2D profiles and revolutions, sized for the paper's tool: a 15 mm suction cup with a
 vacuum payload of about 0.9 kg (objects 3-25 cm across, 20-600 g).
 
+Generator functions (``create_*``) take lengths in metres (parameter names end in ``_m``) and
+return a ``trimesh.Trimesh``; :data:`GENERATORS` maps their names to them.
+
 Every mesh is written in metres with its **object frame at the centre of mass** (the volume
 centroid: densities are uniform). ``fixtures/objects/manifest.json`` records, for each object, its
 class, file, density or mass, the generator function and the exact parameters used, so one
@@ -1364,6 +1367,16 @@ def create_mesh(generator: str, params: dict):
 
 def check_object(mesh, recipe: ObjectRecipe, limits: Limits = LIMITS):
     """Validate a generated mesh as suctionkit will load it; raise :class:`MeshError` if not.
+
+    Parameters
+    ----------
+    mesh : trimesh.Trimesh
+        From :func:`create_mesh`.
+    recipe : ObjectRecipe
+        Supplies the name (for messages), the class, and the mass or density.
+    limits : Limits
+        Closed volume, face count, largest and smallest extent, mass, and the centre of mass
+        at the origin are checked.
 
     Returns
     -------

@@ -178,8 +178,15 @@ def test_regenerating_from_manifest_params_reproduces_the_file(name):
     entry = ENTRIES[name]
     mesh = gen.create_mesh(entry["generator"], entry["params"])
     stored = trimesh.load(DEFAULT_ROOT / entry["file"], process=False)
-    np.testing.assert_array_equal(np.asarray(stored.faces), np.asarray(mesh.faces))
-    np.testing.assert_allclose(np.asarray(stored.vertices), mesh.vertices, atol=1e-8)
+
+    # Compared as vertex sets, so that a boolean engine that only reorders its output passes.
+    def ordered(v):
+        v = np.round(np.asarray(v), 7)
+        return v[np.lexsort(v.T[::-1])]
+
+    assert len(stored.faces) == len(mesh.faces)
+    np.testing.assert_allclose(ordered(stored.vertices), ordered(mesh.vertices), atol=2e-7)
+    assert stored.volume == pytest.approx(mesh.volume, rel=1e-6)
 
 
 def test_generate_writes_loadable_meshes_and_manifest(tmp_path):
