@@ -164,7 +164,7 @@ def main(argv=None):
             "cpus": os.cpu_count(),
             "load_average_1min": os.getloadavg()[0],
         },
-        "settings": vars(args) | {"output": str(args.output)},
+        "settings": vars(args) | {"output": args.output.name},
         "results": rows,
     }
     args.output.write_text(json.dumps(report, indent=2) + "\n")

@@ -262,14 +262,22 @@ def solve_ring_fast(
     out = np.flatnonzero(~ring_feasible(a_star, limits))
     if not len(out):
         return residual, alpha
+    delta2 = np.sum(d[out] * d[out], axis=1)
+    s_max2 = 1.0 + 0.5 * delta2 + np.sqrt(delta2 * (1.0 + 0.25 * delta2))
+    s_min2 = 1.0 / s_max2  # G^{-1} has the same form, so sigma_min = 1 / sigma_max
+    if not need_residual:
+        # Rows farther than one violated half-space allows are decided without projecting.
+        far = s_min2 * _halfspace_distance(a_star[out], limits.take(out)) ** 2
+        residual[out] = far
+        keep = far <= TOL.wrench_residual
+        out, s_max2, s_min2 = out[keep], s_max2[keep], s_min2[keep]
+        if not len(out):
+            return residual, alpha
     # Infeasible alpha*: bracket the residual with the exact projection, iterate if needed.
     R, d, a_out, lim = R[out], d[out], a_star[out], limits.take(out)
     proj = project_ring(a_out, lim)
     diff = proj - a_out
     upper = np.sum(_apply_G(R, d, diff) ** 2, axis=1)
-    delta2 = np.sum(d * d, axis=1)
-    s_max2 = 1.0 + 0.5 * delta2 + np.sqrt(delta2 * (1.0 + 0.25 * delta2))
-    s_min2 = 1.0 / s_max2  # G^{-1} has the same form, so sigma_min = 1 / sigma_max
     lower = s_min2 * np.sum(diff * diff, axis=1)
     todo = upper > 0.0
     if not need_residual:
@@ -281,6 +289,27 @@ def solve_ring_fast(
         )
     alpha[out], residual[out] = proj, upper
     return residual, alpha
+
+
+def _halfspace_distance(alpha: np.ndarray, limits: RingLimits) -> np.ndarray:
+    """Lower bound on the distance from each ``alpha`` to the ring set: the largest distance
+    to one of its 11 half-spaces (e.g. ``(|f_x| - c f_N) / sqrt(1 + c^2)`` for the friction
+    rows, ``|tau_x| - tau_max`` for the elastic rows, ``-f_N`` for the suction row)."""
+    fn = alpha[:, 2] + limits.vacuum
+    a, b = limits.tangential, limits.torsional
+    na, nb = np.sqrt(1.0 + a * a), np.sqrt(1.0 + b * b)
+    gaps = np.stack(
+        [
+            (np.abs(alpha[:, 0]) - a * fn) / na,
+            (np.abs(alpha[:, 1]) - a * fn) / na,
+            (np.abs(alpha[:, 5]) - b * fn) / nb,
+            np.abs(alpha[:, 3]) - limits.elastic,
+            np.abs(alpha[:, 4]) - limits.elastic,
+            -fn,
+        ],
+        axis=1,
+    )
+    return np.maximum(gaps.max(axis=1), 0.0)
 
 
 def ring_feasible(alpha: np.ndarray, limits: RingLimits) -> np.ndarray:
