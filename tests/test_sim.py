@@ -477,3 +477,53 @@ def test_trace_follows_the_tool_path(box200):
         simulate_trial(box200, resting(box200), top_down(0.03, 0, 0.05), record_trace=True)[1]
         is None
     )
+
+
+def test_mass_properties_of_a_box_are_analytic():
+    from evaluation.sim import compute_mass_properties
+
+    box = create_box((0.06, 0.04, 0.02), mass_kg=0.3)
+    props = compute_mass_properties(box)
+    a, b, c = 0.06, 0.04, 0.02
+    expected = 0.3 / 12 * np.array([b**2 + c**2, a**2 + c**2, a**2 + b**2])
+    np.testing.assert_allclose(np.sort(props.principal_inertia), np.sort(expected), rtol=1e-9)
+    np.testing.assert_allclose(props.T_object_inertial[:3, 3], 0.0, atol=1e-12)
+    # Moving the centre of mass by d adds m d^2 about the perpendicular axes.
+    shifted = compute_mass_properties(box.with_mass(0.3, center_of_mass=[0.01, 0.0, 0.0]))
+    np.testing.assert_allclose(shifted.T_object_inertial[:3, 3], [0.01, 0.0, 0.0], atol=1e-12)
+    assert np.sort(shifted.principal_inertia)[-1] == pytest.approx(expected[2] + 0.3 * 0.01**2)
+
+
+def test_two_worlds_in_one_process_are_independent(box200):
+    from evaluation.sim import SimWorld
+
+    with SimWorld(box200) as a, SimWorld(box200) as b:
+        assert a.client._client != b.client._client
+        a.set_object_pose(make_transform(translation=[0.0, 0.0, 0.2]))
+        b.set_object_pose(resting(box200))
+        a.step(24)
+        b.step(24)
+        # a's box falls (0.1 s: 4.9 cm); b's stays on the table.
+        assert a.get_object_pose()[2, 3] == pytest.approx(
+            0.2 - 0.5 * GRAVITY_M_S2 * 0.1**2, abs=3e-3
+        )
+        assert b.get_object_pose()[2, 3] == pytest.approx(0.025, abs=1e-3)
+
+
+def test_judge_is_independent_of_the_planners_contact_model():
+    """The judge must not reuse what it judges: no import of suctionkit.contact or planners."""
+    import ast
+    from pathlib import Path
+
+    import evaluation.sim
+
+    for path in Path(evaluation.sim.__file__).parent.glob("*.py"):
+        tree = ast.parse(path.read_text())
+        names = [
+            n.module if isinstance(n, ast.ImportFrom) else alias.name
+            for n in ast.walk(tree)
+            if isinstance(n, (ast.Import, ast.ImportFrom))
+            for alias in n.names
+        ]
+        bad = [m for m in names if m and m.startswith(("suctionkit.contact", "planners"))]
+        assert not bad, f"{path.name} imports {bad}"
