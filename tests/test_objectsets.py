@@ -386,3 +386,21 @@ def test_nearly_all_random_urdfs_load_and_the_rest_are_skipped_with_a_warning(ca
     skipped = NUM_RANDOM_URDFS + len(PYBULLET_NAMED) - len(valid)
     assert len(valid) >= 980
     assert caplog.text.count("skipping pybullet object") == skipped
+
+
+def _seal_fraction(name, n=300):
+    from suctionkit.contact import compute_seal, sample_surface_grasps
+
+    rng = np.random.default_rng(0)
+    obj = load_object(name)
+    return float(np.mean(compute_seal(obj, sample_surface_grasps(obj, n, rng), rng=rng).sealed))
+
+
+def test_adversarial_objects_have_few_sealable_points_and_basic_ones_many():
+    """The classes mean what the paper says under the project's own seal model."""
+    for name in ("box_flat", "plate_thin", "cylinder_tall"):
+        assert _seal_fraction(name) > 0.5, name
+    for name in ("ridged_block", "corrugated_block", "pyramid_cluster", "dimpled_sphere"):
+        assert _seal_fraction(name) < 0.1, name
+    for name in ("lattice_cube", "perforated_block", "heat_sink", "thin_rod"):
+        assert _seal_fraction(name) < 0.1, name
