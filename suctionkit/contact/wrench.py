@@ -353,9 +353,9 @@ def _projected_gradient(R, d, a_star, alpha, limits, s_max2, s_min2):
 
 
 def _clarabel():
-    from suctionkit.errors import require
+    import clarabel  # a core dependency, imported only where the reference QP runs
 
-    return require("clarabel", "all")
+    return clarabel
 
 
 def solve_ring_qp(G, wrench, limits: RingLimits) -> tuple[np.ndarray, np.ndarray]:
@@ -500,7 +500,9 @@ def compute_wrench_resistance(
         Friction coefficient mu (>= 0).
     seal : SealResult, optional
         A seal already computed for these grasps (its contact points and frames are used);
-        ``None`` computes one with roll 0.
+        ``None`` computes one with roll 0. The elastic torque limits bound ``tau_x`` and
+        ``tau_y`` separately (a box in the contact frame, Appendix III-B), so a verdict near
+        the limit depends on the cup's roll; pass a seal computed with an ``rng`` to sample it.
     model : {"ring", "soft_finger"}
         The suction ring model, or the soft finger model of Appendix III-C (``gamma = s r mu``,
         always solved by clarabel: its friction cone has no closed-form fast path).
