@@ -233,3 +233,137 @@ def test_drawn_springs_reproduce_the_contact_models_stretches_on_a_curved_surfac
     assert 0 < over_limit.sum() < len(over_limit)
     colors = drawing.compute_stretch_colors(springs.stretch[0], cup.max_stretch)
     np.testing.assert_array_equal(np.all(colors == drawing.SPRING_OVER_RGB, axis=1), over_limit)
+
+
+# ------------------------------------------------------------------------ sources and CLI
+def make_trial_record(obj, planner="planarity_centroid", seed=7, trial=3, success=True):
+    """A record as the evaluation runner writes it, planned on the trial's own scene."""
+    import planners
+    from evaluation.runner import (
+        STREAM_CAMERA,
+        STREAM_NOISE,
+        STREAM_PLAN,
+        SimulationBackend,
+        TrialScene,
+        TrialUnit,
+        compute_stable_hash,
+        derive_rng,
+        make_record,
+    )
+
+    name = obj.name
+    T_world_object = obj.stable_poses[0]
+    backend = SimulationBackend()
+    depth, T_world_camera = backend.render(
+        obj,
+        T_world_object,
+        derive_rng(seed, name, trial, STREAM_CAMERA),
+        derive_rng(seed, name, trial, STREAM_NOISE),
+    )
+    p = planners.create(planner)
+    plan = p.plan(
+        backend.observation(depth, obj, T_world_object, p),
+        derive_rng(seed, name, trial, STREAM_PLAN, compute_stable_hash(planner)),
+    )
+    unit = TrialUnit("novel", "basic", name, "basic", trial, ((planner, trial),))
+    scene = TrialScene(unit, seed, obj, T_world_object, T_world_camera)
+    outcome = {"success": success, "reason": "lifted" if success else "no_seal"}
+    return make_record(scene, planner, trial, outcome, plan.grasp, plan.quality, 0.1), plan
+
+
+def test_trial_records_parse_grasp_poses_and_missing_values():
+    from suctionkit.inspector.sources import TrialRecord
+
+    record = {
+        "protocol": "novel",
+        "object_set": "basic",
+        "object": "box_cube",
+        "class": "basic",
+        "planner": "centroid",
+        "trial": 4,
+        "seed": 2,
+        "T_world_object": np.eye(4).tolist(),
+        "T_world_camera": None,
+        "grasp": {"point": [0.0, 0.0, 0.05], "approach": [0.0, 0.0, -2.0]},
+        "quality": 0.75,
+        "success": False,
+        "reason": "dropped",
+        "error": None,
+    }
+    t = TrialRecord.from_dict(record, index=9)
+    assert (t.index, t.trial, t.seed, t.object_name, t.planner) == (9, 4, 2, "box_cube", "centroid")
+    assert t.T_world_camera is None and t.T_world_object.shape == (4, 4)
+    np.testing.assert_allclose(t.grasp.approaches, [[0.0, 0.0, -1.0]])
+    assert t.grasp.frame == "world" and t.grasp.qualities.tolist() == [0.75]
+    assert "FAIL" in t.label and "`dropped`" in t.summary_markdown()
+    empty = TrialRecord.from_dict({**record, "grasp": None, "quality": None}, index=0)
+    assert len(empty.grasp) == 0 and np.isnan(empty.quality)
+
+
+def test_cli_resolves_run_folders_trial_numbers_and_object_names(tmp_path):
+    from suctionkit.cli.inspect import _split_run, _start_index
+    from suctionkit.errors import ConfigError
+    from suctionkit.inspector.sources import TrialRecord
+
+    (tmp_path / "trials.jsonl").write_text("")
+    assert _split_run(str(tmp_path), None) == (str(tmp_path), None)
+    assert _split_run(f"{tmp_path}#5", None) == (str(tmp_path), "5")
+    assert _split_run(str(tmp_path / "trials.jsonl"), None) == (str(tmp_path), None)
+    assert _split_run("basic/box_cube", None) == (None, None)
+    assert _split_run("mug", "some/run") == ("some/run", "mug")
+    base = {"object": "mug", "object_set": "typical", "grasp": None}
+    trials = [TrialRecord.from_dict({**base, "object": n}, i) for i, n in enumerate("aab")]
+    assert _start_index(trials, None) == 0
+    assert _start_index(trials, "2") == 2
+    assert _start_index(trials, "b") == 2
+    assert _start_index(trials, "typical/a") == 0
+    with pytest.raises(ConfigError, match="out of range"):
+        _start_index(trials, "3")
+    with pytest.raises(ConfigError, match=r"\['a', 'b'\]"):
+        _start_index(trials, "c")
+
+
+def test_cli_reports_a_bad_source_and_exits_2(capsys):
+    import argparse
+
+    from suctionkit.cli import inspect as cli
+
+    parser = argparse.ArgumentParser()
+    cli.add_arguments(parser)
+    assert cli.run(parser.parse_args(["no_such_object_xyz", "--port", "0"])) == 2
+    assert "no_such_object_xyz" in capsys.readouterr().err
+    assert cli.run(parser.parse_args(["missing.stl", "--port", "0"])) == 2
+    assert "no such mesh file" in capsys.readouterr().err
+
+
+def test_a_run_trial_reopens_with_its_own_image_candidates_and_grasp(tmp_path):
+    """From a runner-written record, the inspector rebuilds the trial's camera and noise from
+    its seed, re-runs the trial's planner with the trial's randomness, and finds the executed
+    grasp among the candidates (it would be prepended if the candidates differed)."""
+    import json
+
+    from suctionkit.inspector.app import Inspector
+    from suctionkit.inspector.sources import load_run
+    from suctionkit.mesh import create_box
+
+    box = create_box((0.07, 0.05, 0.03), mass_kg=0.2, name="box_cube")
+    record, plan = make_trial_record(box)
+    (tmp_path / "trials.jsonl").write_text(json.dumps(record) + "\n")
+    (tmp_path / "config.json").write_text(json.dumps({"seed": 7}))
+    config, trials = load_run(tmp_path)
+    assert config == {"seed": 7} and len(trials) == 1
+
+    inspector = Inspector(trials=trials, load_object=lambda set_name, name: box, port=0, seed=123)
+    try:
+        np.testing.assert_allclose(inspector.scene.T_world_camera, record["T_world_camera"])
+        c = inspector.candidates
+        assert len(c) == len(plan.candidates)  # the recorded grasp was found, not added
+        np.testing.assert_allclose(c.grasps.points[c.chosen], record["grasp"]["point"])
+        assert inspector.selected == c.chosen  # the executed grasp is inspected first
+        assert inspector.seal is not None and "lifted" in inspector.gui_trial_text.content
+        # Another planner on the same trial: fresh candidates, none recorded as chosen.
+        inspector.gui_planner.value = "centroid"
+        assert inspector.candidates.planner == "centroid"
+        assert "`centroid`" in inspector.gui_plan_text.content
+    finally:
+        inspector.close()

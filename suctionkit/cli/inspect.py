@@ -1,0 +1,123 @@
+"""``suctionkit inspect``: open the browser inspector on an object or an evaluation run.
+
+Examples
+--------
+::
+
+    suctionkit inspect basic/box_cube                  # a bundled object
+    suctionkit inspect path/to/part.obj --planner pc3d
+    suctionkit inspect --run runs/eval                 # step through an evaluation's trials
+    suctionkit inspect runs/eval#12                    # ... starting at trial 12
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+import threading
+from pathlib import Path
+
+from suctionkit.errors import ConfigError, SuctionKitError
+
+log = logging.getLogger(__name__)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "source",
+        nargs="?",
+        metavar="MESH_OR_SCENE",
+        help="a mesh file (OBJ, STL, PLY, GLB, OFF), a bundled object ('basic/box_cube' or "
+        "'box_cube'), or an evaluation run folder, optionally with '#TRIAL'; with --run, a "
+        "trial index or an object name to start at",
+    )
+    parser.add_argument("--planner", metavar="NAME", help="initial planner (see `planners`)")
+    parser.add_argument("--port", type=int, default=8080, help="TCP port (default 8080)")
+    parser.add_argument(
+        "--host",
+        default="127.0.0.1",
+        help="interface to bind (default 127.0.0.1: this machine only; 0.0.0.0 serves the network)",
+    )
+    parser.add_argument("--run", metavar="FOLDER", help="an evaluation run folder to step through")
+    parser.add_argument("--seed", type=int, default=0, help="camera, noise and planner seed")
+    parser.add_argument(
+        "--cup-radius-mm", type=float, default=None, help="initial cup radius (default 7.5)"
+    )
+
+
+def _split_run(source: str | None, run: str | None) -> tuple[str | None, str | None]:
+    """``(run folder, start)`` from the positional source and ``--run``."""
+    if run is not None:
+        return run, source
+    if source is None:
+        return None, None
+    folder, sep, start = source.partition("#")
+    path = Path(folder)
+    if path.name == "trials.jsonl":
+        path = path.parent
+    if path.is_dir() and (path / "trials.jsonl").is_file():
+        return str(path), (start if sep else None)
+    return None, None
+
+
+def _start_index(trials, start: str | None) -> int:
+    """The trial to open first: an index into ``trials`` or the first trial of an object."""
+    if start is None or start == "":
+        return 0
+    if start.isdigit():
+        index = int(start)
+        if not 0 <= index < len(trials):
+            raise ConfigError(f"trial {index} is out of range: the run has {len(trials)} trials")
+        return index
+    for trial in trials:
+        if start in (trial.object_name, f"{trial.object_set}/{trial.object_name}"):
+            return trial.index
+    names = sorted({t.object_name for t in trials})
+    raise ConfigError(f"no trial of object {start!r} in the run; its objects are {names}")
+
+
+def create_inspector(args: argparse.Namespace):
+    """The :class:`~suctionkit.inspector.app.Inspector` that ``args`` ask for (serving)."""
+    from suctionkit.cup import SuctionCup
+    from suctionkit.inspector.app import Inspector
+    from suctionkit.inspector.sources import load_run, load_trial_object, resolve_object
+
+    cup = SuctionCup()
+    if args.cup_radius_mm is not None:
+        cup = cup.replace(radius_m=float(args.cup_radius_mm) * 1e-3)
+    common = dict(planner=args.planner, cup=cup, host=args.host, port=args.port, seed=args.seed)
+    run, start = _split_run(args.source, args.run)
+    if run is not None:
+        config, trials = load_run(run)
+        first = _start_index(trials, start)
+        log.info("run %s: %d trials, starting at trial %d", run, len(trials), first)
+        return Inspector(
+            trials=trials,
+            first_trial=first,
+            load_object=load_trial_object,
+            run_config=config,
+            **common,
+        )
+    if args.source is None:
+        raise ConfigError("give MESH_OR_SCENE (a mesh file, object name or run folder) or --run")
+    return Inspector(resolve_object(args.source), **common)
+
+
+def run(args: argparse.Namespace, stop: threading.Event | None = None) -> int:
+    """Start the inspector, print its URL and serve until Ctrl-C (or until ``stop`` is set)."""
+    try:
+        inspector = create_inspector(args)
+    except (SuctionKitError, ValueError, OSError) as exc:
+        print(f"suctionkit inspect: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"suctionkit inspector: {inspector.url}  (Ctrl-C to stop)", flush=True)
+    stop = stop or threading.Event()
+    try:
+        while not stop.wait(0.5):
+            pass
+    except KeyboardInterrupt:
+        pass
+    finally:
+        inspector.close()
+    return 0

@@ -1,0 +1,756 @@
+"""The browser inspector: one object on a table, what the camera saw, and why a grasp seals.
+
+:class:`Inspector` is a thin front over a ``viser.ViserServer``. It places an object in a
+stable pose on the table, renders the noisy depth image a planner sees (with the evaluation
+harness's own renderer, so it is the image the planners get in a trial), asks a planner for
+scored candidates and draws them as arrows coloured by quality. At the selected candidate it
+seats the cup with the contact model and draws its perimeter, flexion and cone springs coloured
+by stretch, with a text panel saying why the cup seals or not. The geometry to draw comes from
+:mod:`suctionkit.inspector.drawing`; this module only wires it to the scene and the GUI.
+
+With trials from an evaluation run, each trial's scene is rebuilt from its recorded seed, so the
+depth image and the planner's candidates are the ones of the trial itself.
+
+Examples
+--------
+>>> from suctionkit.mesh import create_box
+>>> inspector = Inspector(create_box(), port=0)        # doctest: +SKIP
+>>> inspector.url                                       # doctest: +SKIP
+'http://127.0.0.1:41237'
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import logging
+import threading
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from suctionkit.cup import SuctionCup
+from suctionkit.errors import ConfigError, require
+from suctionkit.geometry import invert_transform, transform_points
+from suctionkit.grasp import SuctionGrasps
+from suctionkit.inspector import drawing
+from suctionkit.inspector.sources import TrialRecord
+
+log = logging.getLogger(__name__)
+
+CUP_RADIUS_RANGE_M = (0.003, 0.02)
+"""Range of the cup radius slider."""
+CUP_RADIUS_STEP_M = 0.0005
+OBJECT_RGB = (205, 190, 165)
+CLOUD_OBJECT_RGB = (40, 110, 200)
+CLOUD_TABLE_RGB = (150, 160, 175)
+CHOSEN_RGB = (30, 110, 255)
+APEX_RGB = (240, 120, 20)
+CONTACT_RGB = (20, 20, 20)
+TABLE_CLOUD_STRIDE_PX = 4
+"""Table pixels of the point cloud are drawn on a grid of this stride (object pixels all)."""
+MIN_TABLE_HALF_WIDTH_M = 0.12
+DEFAULT_PLANNER = "planarity_centroid"
+"""The planner shown first when none is named (the paper's best point-cloud heuristic)."""
+
+
+@dataclass(frozen=True, eq=False)
+class InspectorScene:
+    """One placement of an object and what the camera saw of it (world frame).
+
+    Attributes
+    ----------
+    obj : ObjectModel
+    T_world_object : (4, 4) float64
+        The object's resting pose on the table.
+    depth : DepthImage
+        The noisy depth image the planner sees, with intrinsics, camera pose and object mask.
+    cloud_world : (P, 3) float64
+        ``depth``'s valid pixels deprojected to the world frame.
+    cloud_on_object : (P,) bool
+        Which cloud points lie on object pixels (the rest are table).
+    plan_seed : int or None
+        Seed of the planner's randomness that reproduces a recorded trial (None otherwise).
+    """
+
+    obj: object
+    T_world_object: np.ndarray
+    depth: object
+    cloud_world: np.ndarray
+    cloud_on_object: np.ndarray
+    plan_rng: np.random.Generator | None = None
+
+    @property
+    def T_world_camera(self) -> np.ndarray:
+        return self.depth.T_world_camera
+
+
+@dataclass(frozen=True, eq=False)
+class CandidateSet:
+    """Scored candidates in the world frame, with the one that was chosen.
+
+    Attributes
+    ----------
+    grasps : SuctionGrasps
+        World frame, with qualities.
+    chosen : int
+        Index into ``grasps`` of the chosen grasp, -1 for none.
+    order : (N,) int64
+        Indices of ``grasps`` best first (see :func:`drawing.compute_quality_order`).
+    planner : str
+    error : str
+        Why the planner gave no candidates, if it failed.
+    """
+
+    grasps: SuctionGrasps
+    chosen: int
+    order: np.ndarray
+    planner: str = ""
+    error: str = ""
+
+    def __len__(self) -> int:
+        return len(self.grasps)
+
+    def rank_of(self, index: int) -> int:
+        """Position of candidate ``index`` in quality order."""
+        return int(np.flatnonzero(self.order == index)[0])
+
+
+def create_inspector_scene(
+    obj,
+    camera_rng: np.random.Generator,
+    noise_rng: np.random.Generator,
+    T_world_object: np.ndarray | None = None,
+    intrinsics: str = "primesense",
+    plan_rng: np.random.Generator | None = None,
+) -> InspectorScene:
+    """Place ``obj`` on the table and render the noisy depth image a planner would see.
+
+    Parameters
+    ----------
+    obj : ObjectModel
+    camera_rng, noise_rng : numpy.random.Generator
+        Draw the camera pose (the paper's distribution) and the depth noise.
+    T_world_object : (4, 4) float, optional
+        Defaults to the object's most probable stable pose with its centre of mass over the
+        table centre (where the sampled cameras look).
+    intrinsics : str
+        Camera preset, a ``CameraIntrinsics`` class method name.
+    plan_rng : numpy.random.Generator, optional
+        Kept with the scene for the first plan (reproduces a recorded trial).
+
+    Returns
+    -------
+    InspectorScene
+    """
+    from evaluation.runner import SimulationBackend
+
+    if T_world_object is None:
+        T_world_object = np.array(obj.stable_poses[0], dtype=np.float64)
+        T_world_object[:2, 3] -= transform_points(T_world_object, obj.center_of_mass[None])[0, :2]
+    T_world_object = np.asarray(T_world_object, dtype=np.float64)
+    backend = SimulationBackend(intrinsics=intrinsics)
+    depth, _ = backend.render(obj, T_world_object, camera_rng, noise_rng)
+    valid = depth.valid_mask
+    on_object = valid if depth.mask is None else valid & depth.mask
+    rows, cols = np.indices(valid.shape)
+    on_grid = (rows % TABLE_CLOUD_STRIDE_PX == 0) & (cols % TABLE_CLOUD_STRIDE_PX == 0)
+    keep = on_object | (valid & on_grid)
+    cloud = depth.to_point_cloud(frame="world", organized=True).points
+    return InspectorScene(
+        obj=obj,
+        T_world_object=T_world_object,
+        depth=depth,
+        cloud_world=cloud[keep.reshape(-1)],
+        cloud_on_object=on_object[keep],
+        plan_rng=plan_rng,
+    )
+
+
+def create_trial_scene(trial: TrialRecord, obj, intrinsics: str = "primesense"):
+    """Rebuild the scene of a recorded trial from its seed (same camera, noise and planner rng).
+
+    Known-model protocols record no camera; their scene gets the camera the novel protocol would
+    have drawn for that trial, for display only.
+    """
+    from evaluation.runner import (
+        STREAM_CAMERA,
+        STREAM_NOISE,
+        STREAM_PLAN,
+        compute_stable_hash,
+        derive_rng,
+    )
+
+    name, seed, t = trial.object_name, trial.seed, trial.trial
+    scene = create_inspector_scene(
+        obj,
+        derive_rng(seed, name, t, STREAM_CAMERA),
+        derive_rng(seed, name, t, STREAM_NOISE),
+        T_world_object=trial.T_world_object,
+        intrinsics=intrinsics,
+        plan_rng=derive_rng(seed, name, t, STREAM_PLAN, compute_stable_hash(trial.planner)),
+    )
+    if trial.T_world_camera is not None and not np.allclose(
+        trial.T_world_camera, scene.T_world_camera, atol=1e-9
+    ):
+        log.warning(
+            "trial %d: the rebuilt camera pose differs from the recorded one; the run was made "
+            "with other code or settings, so the image is not the one the planner saw",
+            trial.index,
+        )
+    return scene
+
+
+def create_observation(scene: InspectorScene, planner):
+    """The planner's ``Observation``: the image, plus the model for known-model planners."""
+    from planners.base import Observation
+
+    if getattr(planner, "requires_model", False):
+        return Observation(scene.depth, object_model=scene.obj, T_world_object=scene.T_world_object)
+    return Observation(scene.depth)
+
+
+def compute_candidates(
+    scene: InspectorScene,
+    planner: str,
+    rng: np.random.Generator,
+    params: dict | None = None,
+    recorded: SuctionGrasps | None = None,
+) -> CandidateSet:
+    """Run a registered planner on ``scene`` and collect its scored candidates (world frame).
+
+    Parameters
+    ----------
+    scene : InspectorScene
+    planner : str
+        A name from ``planners.available()``.
+    rng : numpy.random.Generator
+    params : dict, optional
+        Planner hyperparameters.
+    recorded : SuctionGrasps, optional
+        A recorded grasp (world frame, with its quality) to mark as chosen instead of the
+        planner's choice; it is added to the candidates if the planner did not produce it.
+
+    Returns
+    -------
+    CandidateSet
+        Empty, with ``error`` set, if the planner raised (the inspector stays usable).
+    """
+    import planners
+
+    try:
+        p = planners.create(planner, **(params or {}))
+        obs = create_observation(scene, p)
+        plan = p.plan(obs, rng=rng)
+        candidates, chosen = plan.candidates, plan.grasp
+        if candidates.frame != "world":
+            candidates = obs.to_frame(candidates, "world")
+            chosen = obs.to_frame(chosen, "world")
+    except Exception as exc:  # show why in the GUI rather than stop the server
+        log.warning("planner %s failed: %s: %s", planner, type(exc).__name__, exc)
+        candidates = SuctionGrasps.empty("world").with_qualities(np.zeros(0))
+        chosen = candidates
+        error = f"{type(exc).__name__}: {exc}"
+    else:
+        error = ""
+    if recorded is not None:
+        chosen = recorded
+    grasps, index = merge_chosen(candidates, chosen)
+    order = drawing.compute_quality_order(grasps.qualities)
+    return CandidateSet(grasps, index, order, planner, error)
+
+
+def merge_chosen(candidates: SuctionGrasps, chosen: SuctionGrasps, atol_m: float = 1e-9):
+    """Find ``chosen`` (a batch of 0 or 1) among ``candidates``, prepending it if absent.
+
+    Returns
+    -------
+    grasps : SuctionGrasps
+    index : int
+        Row of the chosen grasp in ``grasps``, -1 if ``chosen`` is empty.
+    """
+    if len(chosen) == 0:
+        return candidates, -1
+    chosen = chosen[:1]
+    if len(candidates):
+        gap = np.max(np.abs(candidates.points - chosen.points), axis=1) + np.max(
+            np.abs(candidates.approaches - chosen.approaches), axis=1
+        )
+        if gap.min() <= atol_m:
+            return candidates, int(np.argmin(gap))
+    if chosen.qualities is None:
+        chosen = chosen.with_qualities(np.full(1, np.nan))
+    return SuctionGrasps.concatenate([chosen, candidates]), 0
+
+
+def compute_selected_seal(scene: InspectorScene, grasp_world: SuctionGrasps, cup, seed: int):
+    """Seat ``cup`` at world-frame grasps; the ``SealResult`` with its geometry in the world.
+
+    The seal is computed in the object frame, where the contact model works, with the surface
+    distance check off: the cup is seated where the approach line first meets the mesh, however
+    far the (noisy) grasp point is from it; :func:`format_selected_report` reports that gap.
+    ``seed`` fixes the cup's random roll, so that a changed cup radius redraws the same grasp.
+    """
+    from suctionkit.contact import compute_seal
+
+    grasp_object = grasp_world.transformed(invert_transform(scene.T_world_object), "object")
+    seal = compute_seal(
+        scene.obj,
+        grasp_object,
+        cup=cup,
+        rng=np.random.default_rng(seed),
+        surface_tolerance_m=np.inf,
+    )
+
+    def to_world(points):
+        points = np.asarray(points, dtype=np.float64)
+        return transform_points(scene.T_world_object, points.reshape(-1, 3)).reshape(points.shape)
+
+    return replace(
+        seal,
+        perimeter=to_world(seal.perimeter),
+        rim=to_world(seal.rim),
+        apex=to_world(seal.apex),
+        contact_points=to_world(seal.contact_points),
+    )
+
+
+class Inspector:
+    """A viser server showing one object, its candidate grasps and the cup's spring model.
+
+    Parameters
+    ----------
+    obj : ObjectModel, optional
+        The object to inspect; not needed when ``trials`` are given (each names its own).
+    planner : str, optional
+        Initial planner; defaults to the shown trial's, else :data:`DEFAULT_PLANNER`.
+    cup : SuctionCup, optional
+    host : str
+        Interface to bind; ``127.0.0.1`` (the default) serves this machine only.
+    port : int
+        TCP port; 0 picks a free one. A taken port moves on to the next free one.
+    seed : int
+        Seeds the camera pose, depth noise and planner sampling.
+    trials : list of TrialRecord, optional
+        Evaluation trials to step through; needs ``load_object``.
+    first_trial : int
+        Position in ``trials`` of the trial shown first.
+    load_object : callable, optional
+        ``(object_set, name) -> ObjectModel`` for the objects that ``trials`` name.
+    run_config : dict, optional
+        The run's ``config.json`` (planner hyperparameters).
+
+    Attributes
+    ----------
+    server : viser.ViserServer
+    scene : InspectorScene
+    candidates : CandidateSet
+    seal : SealResult or None
+        Of the selected grasp only (a batch of one), geometry in the world frame.
+    cup : SuctionCup
+        The cup as set by the radius slider.
+    """
+
+    def __init__(
+        self,
+        obj=None,
+        *,
+        planner: str | None = None,
+        cup: SuctionCup | None = None,
+        host: str = "127.0.0.1",
+        port: int = 8080,
+        seed: int = 0,
+        trials: list[TrialRecord] | None = None,
+        first_trial: int = 0,
+        load_object=None,
+        run_config: dict | None = None,
+    ) -> None:
+        import planners
+
+        viser = require("viser", "inspect")
+        if obj is None and not trials:
+            raise ConfigError("Inspector needs an object or a non-empty list of trials")
+        if trials and load_object is None:
+            raise ConfigError("Inspector(trials=...) needs load_object to find the trial objects")
+        names = list(planners.available())
+        if not names:
+            raise ConfigError("no planners are registered (planners.available() is empty)")
+        if trials and not 0 <= first_trial < len(trials):
+            raise ConfigError(f"first_trial={first_trial} is not in [0, {len(trials)})")
+        if planner is None:
+            first = trials[first_trial].planner if trials else DEFAULT_PLANNER
+            planner = first if first in names else names[0]
+        if planner not in names:
+            raise ConfigError(f"planner={planner!r} is not registered; available: {names}")
+
+        self._lock = threading.RLock()
+        self._rng = np.random.default_rng(seed)
+        self._trials = list(trials or [])
+        self._trial: TrialRecord | None = None
+        self._load_object = load_object
+        self._run_config = dict(run_config or {})
+        self._planner_names = names
+        self._seal_seed = seed
+        self.cup = cup or SuctionCup()
+        self.scene: InspectorScene | None = None
+        self.candidates: CandidateSet | None = None
+        self.seal = None
+
+        with contextlib.redirect_stdout(io.StringIO()):  # viser prints a banner; we log
+            self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        if port and self.server.get_port() != port:
+            log.warning("port %d is taken; serving on %d", port, self.server.get_port())
+        self.server.gui.configure_theme(show_share_button=False)
+        self.server.scene.set_up_direction("+z")
+        # Plain lights instead of the image-based environment map: prefiltering the map costs
+        # seconds per page load in software WebGL (headless browsers, remote desktops).
+        self.server.scene.configure_environment_map(None)
+        self.server.scene.configure_default_lights(True, cast_shadow=False)
+        self.server.scene.add_light_hemisphere(
+            "/lights/sky", sky_color=(255, 255, 255), ground_color=(120, 120, 130),
+            intensity=1.2, position=(0.0, 0.0, 1.0),
+        )  # fmt: skip
+        self._build_gui(planner, first_trial)
+        with self._lock:
+            if self._trials:
+                self._show_trial(first_trial)
+            else:
+                self._show_object(obj)
+        log.info("inspector serving on %s", self.url)
+
+    # ---------------------------------------------------------------------------- public API
+    @property
+    def url(self) -> str:
+        host = self.server.get_host()
+        host = "127.0.0.1" if host in ("0.0.0.0", "") else host
+        return f"http://{host}:{self.server.get_port()}"
+
+    @property
+    def rank(self) -> int:
+        """Quality rank of the selected candidate (0 = best)."""
+        n = 0 if self.candidates is None else len(self.candidates)
+        return int(np.clip(int(self.gui_candidate.value), 0, max(n - 1, 0)))
+
+    @property
+    def selected(self) -> int:
+        """Index into ``candidates.grasps`` of the selected grasp (-1 for none)."""
+        if self.candidates is None or len(self.candidates) == 0:
+            return -1
+        return int(self.candidates.order[self.rank])
+
+    def select(self, rank: int) -> None:
+        """Select the candidate at quality ``rank`` (0 = best), as the slider does."""
+        with self._lock:
+            if int(self.gui_candidate.value) == int(rank):
+                self._update_seal()
+            else:
+                self.gui_candidate.value = int(rank)  # fires the slider's callback
+
+    def zoom_to_selected(self, distance_m: float | None = None) -> None:
+        """Point the cameras at the selected grasp from a few cup radii away (default 10 r)."""
+        index = self.selected
+        if index < 0:
+            return
+        point = self.candidates.grasps.points[index]
+        approach = self.candidates.grasps.approaches[index]
+        # Look from the gripper's side, tilted so that the cone and the rim are both visible.
+        side = np.cross(approach, [0.0, 0.0, 1.0])
+        side = side if np.linalg.norm(side) > 1e-6 else np.array([1.0, -1.0, 0.0])
+        direction = -approach + 0.8 * side / np.linalg.norm(side) + [0.0, 0.0, 0.3]
+        self.frame_camera(point, distance_m or 10.0 * self.cup.radius_m, direction)
+
+    def close(self) -> None:
+        """Stop the server."""
+        with contextlib.redirect_stdout(io.StringIO()):
+            self.server.stop()
+
+    # ---------------------------------------------------------------------------- GUI
+    def _build_gui(self, planner: str, first_trial: int) -> None:
+        gui = self.server.gui
+        self.gui_trial = None
+        with gui.add_folder("Scene"):
+            self.gui_scene_text = gui.add_markdown("")
+            if self._trials:
+                self.gui_trial = gui.add_dropdown(
+                    "trial",
+                    [t.label for t in self._trials],
+                    initial_value=self._trials[first_trial].label,
+                )
+                self.gui_trial_text = gui.add_markdown("")
+                self.gui_trial.on_update(lambda _: self._locked(self._show_trial, None))
+        with gui.add_folder("Planner"):
+            self.gui_planner = gui.add_dropdown(
+                "planner", self._planner_names, initial_value=planner
+            )
+            self.gui_resample = gui.add_button("resample candidates")
+            self.gui_plan_text = gui.add_markdown("")
+            self.gui_planner.on_update(lambda _: self._locked(self._replan, False))
+            self.gui_resample.on_click(lambda _: self._locked(self._replan, False))
+        with gui.add_folder("Selected grasp"):
+            self.gui_candidate = gui.add_slider(
+                "candidate rank", min=0, max=1, step=1, initial_value=0
+            )
+            self.gui_chosen = gui.add_button("select chosen grasp")
+            self.gui_zoom = gui.add_button("zoom to selected grasp")
+            lo, hi = CUP_RADIUS_RANGE_M
+            self.gui_radius = gui.add_slider(
+                "cup radius (mm)",
+                min=lo * 1e3,
+                max=hi * 1e3,
+                step=CUP_RADIUS_STEP_M * 1e3,
+                initial_value=float(np.clip(self.cup.radius_m, lo, hi) * 1e3),
+            )
+            self.gui_seal_text = gui.add_markdown("")
+            self.gui_candidate.on_update(lambda _: self._locked(self._update_seal))
+            self.gui_chosen.on_click(lambda _: self._locked(self._select_chosen))
+            self.gui_zoom.on_click(lambda _: self._locked(self.zoom_to_selected))
+            self.gui_radius.on_update(lambda _: self._locked(self._on_radius))
+        with gui.add_folder("Depth image (planner input)"):
+            self.gui_depth = gui.add_image(np.zeros((48, 64, 3), np.uint8), format="jpeg")
+        with gui.add_folder("Show", expand_by_default=False):
+            for label, node in (
+                ("point cloud", "/cloud"),
+                ("object mesh", "/object"),
+                ("candidates", "/candidates"),
+                ("camera", "/camera"),
+            ):
+                box = gui.add_checkbox(label, True)
+                box.on_update(lambda e, node=node: self._set_visible(node, e.target.value))
+
+    def _locked(self, fn, *args) -> None:
+        with self._lock:
+            fn(*args)
+
+    def _set_visible(self, name: str, visible: bool) -> None:
+        handle = self.server.scene.get_handle_by_name(name)
+        if handle is not None:
+            handle.visible = bool(visible)
+
+    # ---------------------------------------------------------------------------- updates
+    def _show_trial(self, index: int | None) -> None:
+        if index is None:
+            labels = [t.label for t in self._trials]
+            index = labels.index(str(self.gui_trial.value))
+        trial = self._trials[int(index)]
+        obj = self._load_object(trial.object_set, trial.object_name)
+        self.gui_trial_text.content = trial.summary_markdown()
+        self._trial = trial
+        self.scene = None  # the planner dropdown's callback must not plan on the old scene
+        if trial.planner in self._planner_names:
+            self.gui_planner.value = trial.planner
+        intrinsics = self._run_config.get("intrinsics", "primesense")
+        self.scene = create_trial_scene(trial, obj, intrinsics=intrinsics)
+        self._draw_scene()
+        self._replan(True)
+
+    def _show_object(self, obj) -> None:
+        self.scene = create_inspector_scene(obj, self._rng, self._rng)
+        self._draw_scene()
+        self._replan(True)
+
+    def _replan(self, first: bool) -> None:
+        if self.scene is None:
+            return
+        planner = str(self.gui_planner.value)
+        trial = self._trial
+        # The first plan of a trial's own planner reuses the trial's seed: same candidates.
+        reproduce = first and trial is not None and trial.planner == planner
+        rng = self.scene.plan_rng if reproduce and self.scene.plan_rng is not None else self._rng
+        params = self._run_config.get("planner_params", {}).get(planner, {})
+        recorded = trial.grasp if reproduce else None
+        self.candidates = compute_candidates(self.scene, planner, rng, params, recorded)
+        self._seal_seed = int(self._rng.integers(2**31))
+        self._draw_candidates()
+        n = len(self.candidates)
+        self.gui_candidate.max = max(n - 1, 1)
+        self.gui_candidate.disabled = n == 0
+        self._select_chosen()
+
+    def _select_chosen(self) -> None:
+        c = self.candidates
+        self.select(c.rank_of(c.chosen) if c is not None and c.chosen >= 0 else 0)
+
+    def _on_radius(self) -> None:
+        self.cup = self.cup.replace(radius_m=float(self.gui_radius.value) * 1e-3)
+        self._update_seal()
+
+    # ---------------------------------------------------------------------------- drawing
+    def _draw_scene(self) -> None:
+        s, scene = self.scene, self.server.scene
+        obj = s.obj
+        vertices = transform_points(s.T_world_object, obj.vertices)
+        radius = float(obj.bounding_radius_m)
+        self._arrow_length_m = float(np.clip(0.5 * radius, 0.015, 0.05))
+        lo, hi = vertices.min(axis=0), vertices.max(axis=0)
+        centre = 0.5 * (lo + hi)
+        half = max(MIN_TABLE_HALF_WIDTH_M, 2.5 * radius)
+        scene.add_grid(
+            "/table",
+            width=2 * half,
+            height=2 * half,
+            cell_size=0.01,
+            section_size=0.05,
+            plane_color=(238, 238, 238),
+            plane_opacity=1.0,
+            position=(centre[0], centre[1], -2e-4),
+        )
+        mesh = scene.add_mesh_simple("/object", vertices, obj.faces, color=OBJECT_RGB)
+        mesh.on_click(self._on_click)
+        colors = np.where(s.cloud_on_object[:, None], CLOUD_OBJECT_RGB, CLOUD_TABLE_RGB)
+        scene.add_point_cloud(
+            "/cloud",
+            s.cloud_world.astype(np.float32),
+            colors=colors.astype(np.uint8),
+            point_size=0.0005,
+            point_shape="circle",
+            precision="float32",
+        )
+        K = s.depth.intrinsics
+        scene.add_camera_frustum(
+            "/camera",
+            fov=2.0 * float(np.arctan2(K.height / 2.0, K.fy)),
+            aspect=K.width / K.height,
+            scale=0.04,
+            color=(90, 90, 90),
+            wxyz=_wxyz(s.T_world_camera[:3, :3]),
+            position=s.T_world_camera[:3, 3],
+        )
+        self.gui_depth.image = drawing.colorize_depth(s.depth.depth_m)
+        dist = float(np.linalg.norm(s.T_world_camera[:3, 3] - centre))
+        self.gui_scene_text.content = (
+            f"`{obj.name}`: {1e3 * float(obj.extents.max()):.0f} mm across, "
+            f"{obj.mass_kg:.3f} kg, {len(obj.faces)} faces. Camera {dist:.2f} m away; "
+            f"{int(s.cloud_on_object.sum())} object points (blue), table points grey."
+        )
+        self.frame_camera(centre, max(5.0 * radius, 0.2))
+
+    def frame_camera(self, look_at, distance_m: float, direction=(0.9, -1.0, 0.9)) -> None:
+        """Point new and connected browsers' cameras at ``look_at`` from ``distance_m`` away."""
+        d = np.asarray(direction, dtype=np.float64)
+        look_at = np.asarray(look_at, dtype=np.float64)
+        position = look_at + distance_m * d / np.linalg.norm(d)
+        self.server.initial_camera.near = 0.002
+        self.server.initial_camera.fov = np.deg2rad(50.0)
+        self.server.initial_camera.look_at = look_at
+        self.server.initial_camera.position = position
+        for client in self.server.get_clients().values():
+            client.camera.look_at = look_at
+            client.camera.position = position
+
+    def _draw_candidates(self) -> None:
+        c, scene = self.candidates, self.server.scene
+        g = c.grasps
+        length = self._arrow_length_m
+        arrows = drawing.compute_grasp_arrows(g.points, g.approaches, length)
+        colors = drawing.compute_quality_colors(g.qualities)
+        ok = g.valid
+        if np.any(ok):
+            scene.add_arrows(
+                "/candidates",
+                arrows[ok],
+                colors[ok],
+                shaft_radius=0.015 * length,
+                head_radius=0.05 * length,
+                head_length=0.15 * length,
+            )
+        else:
+            self._remove("/candidates")
+        if c.chosen >= 0:
+            chosen = drawing.compute_grasp_arrows(
+                g.points[c.chosen : c.chosen + 1], g.approaches[c.chosen : c.chosen + 1], length
+            )
+            scene.add_arrows(
+                "/chosen",
+                chosen,
+                CHOSEN_RGB,
+                shaft_radius=0.04 * length,
+                head_radius=0.1 * length,
+                head_length=0.25 * length,
+            )
+        else:
+            self._remove("/chosen")
+        if c.error:
+            text = f"`{c.planner}` failed: `{c.error}`"
+        else:
+            q = g.qualities[c.chosen] if c.chosen >= 0 else np.nan
+            best = "no grasp chosen" if c.chosen < 0 else f"chosen quality {_fmt(q)}"
+            text = f"`{c.planner}`: {len(c)} candidates, {best}."
+        self.gui_plan_text.content = (
+            text + "\n\nArrows: quality red (0) to green (1); the thick blue one is chosen. "
+            "Click the object to select the nearest candidate."
+        )
+
+    def _update_seal(self) -> None:
+        scene = self.server.scene
+        index = self.selected
+        if index < 0:
+            self.seal = None
+            self._remove("/selected")
+            self.gui_seal_text.content = "No candidates to inspect."
+            return
+        grasp = self.candidates.grasps[index]
+        self.seal = compute_selected_seal(self.scene, grasp, self.cup, self._seal_seed)
+        springs = drawing.compute_seal_springs(self.seal, 0)
+        colors = drawing.compute_stretch_colors(springs.stretch[0], self.cup.max_stretch)
+        drawn = np.all(np.isfinite(springs.points[0]), axis=(1, 2))
+        r = self.cup.radius_m
+        scene.add_line_segments(
+            "/selected/springs",
+            springs.points[0][drawn],
+            np.repeat(colors[drawn][:, None], 2, axis=1),
+            thickness=0.05 * r,
+        )
+        apex = self.seal.apex[0]
+        scene.add_icosphere(
+            "/selected/apex",
+            radius=0.12 * r,
+            color=APEX_RGB,
+            position=apex if np.all(np.isfinite(apex)) else grasp.points[0],
+            visible=bool(np.all(np.isfinite(apex))),
+        )
+        scene.add_icosphere(
+            "/selected/contact", radius=0.08 * r, color=CONTACT_RGB, position=grasp.points[0]
+        )
+        self.gui_seal_text.content = self._selected_report(grasp, index)
+
+    def _selected_report(self, grasp: SuctionGrasps, index: int) -> str:
+        c = self.candidates
+        chosen = " (**chosen**)" if index == c.chosen else ""
+        gap_m = float(np.linalg.norm(self.seal.contact_points[0] - grasp.points[0]))
+        lines = [
+            f"rank {self.rank + 1} of {len(c)}, quality {_fmt(grasp.qualities[0])}{chosen}",
+            f"cup radius {1e3 * self.cup.radius_m:.1f} mm; grasp point "
+            f"{1e3 * gap_m:.1f} mm from where the cup meets the surface"
+            if np.isfinite(gap_m)
+            else f"cup radius {1e3 * self.cup.radius_m:.1f} mm; the approach misses the mesh",
+            drawing.format_seal_report(self.seal, 0, self.cup.max_stretch),
+            "Springs: green within the stretch limit, red beyond; orange ball = apex.",
+        ]
+        return "\n\n".join(lines)
+
+    def _remove(self, name: str) -> None:
+        handle = self.server.scene.get_handle_by_name(name)
+        if handle is not None:
+            handle.remove()
+
+    def _on_click(self, event) -> None:
+        with self._lock:
+            if self.candidates is None or len(self.candidates) == 0:
+                return
+            g = self.candidates.grasps
+            points = np.where(g.valid[:, None], g.points, np.nan)
+            index = drawing.compute_nearest_to_ray(points, event.ray_origin, event.ray_direction)
+            if index >= 0:
+                self.select(self.candidates.rank_of(index))
+
+
+def _fmt(q) -> str:
+    return "n/a" if q is None or not np.isfinite(q) else f"{float(q):.3f}"
+
+
+def _wxyz(R: np.ndarray) -> np.ndarray:
+    """Quaternion ``(w, x, y, z)`` of a rotation matrix."""
+    from scipy.spatial.transform import Rotation
+
+    x, y, z, w = Rotation.from_matrix(R).as_quat()
+    return np.array([w, x, y, z])
