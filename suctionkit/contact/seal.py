@@ -12,9 +12,16 @@ is feasible iff
 2. every interior ray (the centre and a few at r/2) hits it (otherwise ``"hole"``: a through
    hole inside the contact ring),
 3. no hit lies inside the cone between the rim and the apex (otherwise ``"cone_collision"``;
-   the rays start behind the cup, so this also covers collisions during the approach),
+   the rays start behind the cup, so this also covers collisions during the approach): an
+   interior hit above the cone surface, a grasp point hidden behind another surface, or a
+   rim sample more than ``TOL.cone_clearance_m`` above the chord between its vertices (the
+   edge of a flat cone face),
 4. every perimeter, flexion and cone spring changes length by at most ``cup.max_stretch``
    (otherwise ``"stretch"``).
+
+Reasons are reported in that order of precedence, except that a grasp whose springs are
+over-stretched is ``"stretch"`` rather than a rim-sample ``"cone_collision"`` (both happen when
+the ring straddles a convex edge; the verdict is the same).
 
 All geometry is computed in the cup frame, where the planar offsets of every ray are fixed by
 the cup and only the hit depths along ``v`` vary, so the whole batch is a few array operations
@@ -390,11 +397,13 @@ def compute_seal_core(
         rise = (np.roll(vert, -1, axis=1) - vert)[:, :, None] * frac
         above = rim[:, :, 1:] - vert[:, :, None] - rise
         hit_rim = np.any(above < -clearance, axis=(1, 2))
-    collision = occluded | hit_interior | hit_rim
-
+    # A rim sample above its chord also makes the perimeter spring longer: where that already
+    # breaks the stretch limit, "stretch" is the better name (a cup straddling a convex edge);
+    # a protrusion the springs alone would accept is reported as a collision.
     reason = np.full(m, SealReason.SEALED, dtype=np.int8)
+    reason[hit_rim] = SealReason.CONE_COLLISION
     reason[max_stretch > cup.max_stretch] = SealReason.STRETCH
-    reason[collision] = SealReason.CONE_COLLISION
+    reason[occluded | hit_interior] = SealReason.CONE_COLLISION
     reason[~interior_hit] = SealReason.HOLE
     reason[~rim_hit] = SealReason.NO_CONTACT
     reason[~valid] = SealReason.INVALID
