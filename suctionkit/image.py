@@ -533,20 +533,27 @@ def save_depth(path: str | Path, depth_m) -> None:
 
 
 # ------------------------------------------------------------------------- normals
-def compute_normals_from_depth(depth: DepthImage, smoothing_px: float = 0.0) -> np.ndarray:
+def compute_normals_from_depth(
+    depth: DepthImage, smoothing_px: float = 0.0, smoothing_mask: np.ndarray | None = None
+) -> np.ndarray:
     """Camera-frame unit normals from image-space cross products of neighbouring points.
 
     At each pixel the horizontal and vertical tangents are one-sided differences to the
     neighbour whose depth is closer (so normals at an object's silhouette are taken on the
-    object, not across the jump to the table). The normal is their cross product, oriented
-    toward the camera.
+    object, not across the jump to the table). With smoothing, the tangents (not the depth)
+    are averaged with Gaussian weights over valid pixels of the smoothing region, which leaves
+    a plane's normal exact right up to the region's border. The normal is the cross product of
+    the tangents, oriented toward the camera.
 
     Parameters
     ----------
     depth : DepthImage
     smoothing_px : float
-        Standard deviation of a Gaussian applied to the depth first (missing pixels excluded);
-        useful on noisy images. 0 disables it.
+        Standard deviation of the Gaussian tangent averaging, in pixels; useful on noisy images.
+        0 disables it.
+    smoothing_mask : (H, W) bool, optional
+        Average only over this region (e.g. the object mask), so that the table is not blended
+        into the object; pixels outside it keep their unsmoothed normal.
 
     Returns
     -------
@@ -556,33 +563,36 @@ def compute_normals_from_depth(depth: DepthImage, smoothing_px: float = 0.0) -> 
     """
     if not isinstance(depth, DepthImage):
         raise DepthError(f"compute_normals_from_depth needs a DepthImage, got {type(depth)}")
-    valid = depth.valid_mask
-    z = np.where(valid, depth.depth_m, np.float32(0.0)).astype(np.float32)
-    if smoothing_px > 0:
-        import cv2
-
-        w = valid.astype(np.float32)
-        zs = cv2.GaussianBlur(z, (0, 0), smoothing_px)
-        ws = cv2.GaussianBlur(w, (0, 0), smoothing_px)
-        z = np.where(valid, zs / np.maximum(ws, 1e-6), 0.0).astype(np.float32)
-    z = np.where(valid, z, np.float32(np.nan))
-    P = z[..., None] * depth.intrinsics.compute_pixel_rays()
+    P = depth.to_points_camera()
     pad = np.pad(P, ((1, 1), (1, 1), (0, 0)), constant_values=np.nan)
-    centre = P
 
     def tangent(prev, nxt):
-        d_prev, d_next = centre - prev, nxt - centre
+        d_prev, d_next = P - prev, nxt - P
         jump_prev = np.abs(d_prev[..., 2])
         jump_next = np.abs(d_next[..., 2])
-        jump_prev = np.where(np.isnan(jump_prev), np.inf, jump_prev)
-        jump_next = np.where(np.isnan(jump_next), np.inf, jump_next)
+        jump_prev[np.isnan(jump_prev)] = np.inf
+        jump_next[np.isnan(jump_next)] = np.inf
         return np.where((jump_next <= jump_prev)[..., None], d_next, d_prev)
 
     du = tangent(pad[1:-1, :-2], pad[1:-1, 2:])
     dv = tangent(pad[:-2, 1:-1], pad[2:, 1:-1])
+    if smoothing_px > 0:
+        import cv2
+
+        region = np.isfinite(du[..., 0]) & np.isfinite(dv[..., 0])
+        if smoothing_mask is not None:
+            region &= np.asarray(smoothing_mask, dtype=bool)
+        w = region.astype(np.float32)
+        blur = {"ksize": (0, 0), "sigmaX": smoothing_px, "borderType": cv2.BORDER_CONSTANT}
+        ws = np.maximum(cv2.GaussianBlur(w, **blur), 1e-12)[..., None]
+        smoothed = []
+        for t in (du, dv):
+            ts = cv2.GaussianBlur(np.where(region[..., None], t, 0.0).astype(np.float32), **blur)
+            smoothed.append(np.where(region[..., None], ts / ws, t))
+        du, dv = smoothed
     n = np.cross(du, dv)
     flip = np.sum(n * P, axis=-1) > 0
-    n = np.where(flip[..., None], -n, n)
+    n[flip] *= -1.0
     unit, ok = normalize(n.reshape(-1, 3))
     unit = unit.reshape(n.shape).astype(np.float32)
     unit[~ok.reshape(n.shape[:2])] = np.nan

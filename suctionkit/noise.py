@@ -27,6 +27,9 @@ from suctionkit.image import DepthImage, validate_depth
 
 log = logging.getLogger(__name__)
 
+RESIZE_CHANNELS = 128
+"""Most channels OpenCV's Python ``resize`` accepts in one image."""
+
 
 @dataclass(frozen=True)
 class DepthNoise:
@@ -122,28 +125,41 @@ def _interp_std(shape: tuple[int, int], coarse: tuple[int, int]) -> np.ndarray:
 
 
 def sample_gp_noise(
-    shape: tuple[int, int], rng: np.random.Generator, noise: DepthNoise = DepthNoise()
+    shape: tuple[int, ...], rng: np.random.Generator, noise: DepthNoise = DepthNoise()
 ) -> np.ndarray:
-    """One draw of the correlated additive noise field eps.
+    """Draws of the correlated additive noise field eps.
 
     Parameters
     ----------
-    shape : (H, W)
+    shape : (H, W) or (N, H, W)
+        One field, or a batch of N independent fields.
     rng : numpy.random.Generator
     noise : DepthNoise
 
     Returns
     -------
-    eps : (H, W) float32, metres
+    eps : (H, W) or (N, H, W) float32, metres
     """
     import cv2
 
-    H, W = int(shape[0]), int(shape[1])
+    shape = tuple(int(s) for s in shape)
+    if len(shape) not in (2, 3):
+        raise ConfigError(f"sample_gp_noise shape={shape} must be (H, W) or (N, H, W)")
+    H, W = shape[-2:]
     coarse = _coarse_shape((H, W), noise.gp_rescale_factor)
-    field = rng.standard_normal(coarse, dtype=np.float32)
+    field = rng.standard_normal(shape[:-2] + coarse, dtype=np.float32)
     if coarse == (H, W):
         return field * np.float32(noise.gp_sigma_m)
-    up = cv2.resize(field, (W, H), interpolation=cv2.INTER_CUBIC)
+    if len(shape) == 2:
+        up = cv2.resize(field, (W, H), interpolation=cv2.INTER_CUBIC)
+    else:
+        # A batch is resized as a multi-channel image, RESIZE_CHANNELS channels at a time.
+        stack = np.moveaxis(field, 0, -1)
+        up = np.empty(shape, dtype=np.float32)
+        for start in range(0, shape[0], RESIZE_CHANNELS):
+            part = np.ascontiguousarray(stack[..., start : start + RESIZE_CHANNELS])
+            res = cv2.resize(part, (W, H), interpolation=cv2.INTER_CUBIC)
+            up[start : start + part.shape[-1]] = np.moveaxis(res.reshape(H, W, -1), -1, 0)
     if noise.gp_preserve_std:
         up *= _gain((H, W), coarse, float(noise.gp_sigma_m))
     else:
@@ -164,32 +180,43 @@ def apply_depth_noise(depth, rng: np.random.Generator, noise: DepthNoise = Depth
 
     Parameters
     ----------
-    depth : DepthImage or (H, W) array
-        Clean depth in metres; 0 or NaN pixels stay as they are.
+    depth : DepthImage, (H, W) array or (N, H, W) array
+        Clean depth in metres; 0 or NaN pixels stay as they are. A batch (for example training
+        thumbnails) gets an independent alpha and eps per image, in one vectorised call.
     rng : numpy.random.Generator
     noise : DepthNoise
 
     Returns
     -------
-    DepthImage or (H, W) float32
-        Same type as the input. A DepthImage keeps its camera and mask; rendered normals are
-        dropped (they describe the clean surface). Pixels the noise would push to depth <= 0
-        become missing (0).
+    DepthImage or float32 array
+        Same type and shape as the input. A DepthImage keeps its camera and mask; rendered
+        normals are dropped (they describe the clean surface). Pixels the noise would push to
+        depth <= 0 become missing (0).
     """
+    if not isinstance(noise, DepthNoise):
+        raise ConfigError(f"noise must be a DepthNoise, got {type(noise)}")
     if isinstance(depth, DepthImage):
         noisy = _apply(depth.depth_m, rng, noise)
         return DepthImage._from_trusted(noisy, depth.intrinsics, depth.T_world_camera, depth.mask)
-    return _apply(validate_depth(depth, "apply_depth_noise depth"), rng, noise)
+    arr = np.asarray(depth)
+    if arr.ndim == 3:
+        if arr.shape[0] == 0:
+            return arr.astype(np.float32)
+        # Validate as one tall image: same checks (finite, >= 0, some valid, metres).
+        flat = validate_depth(arr.reshape(-1, arr.shape[-1]), "apply_depth_noise depth batch")
+        return _apply(flat.reshape(arr.shape), rng, noise)
+    return _apply(validate_depth(arr, "apply_depth_noise depth"), rng, noise)
 
 
 def _apply(y: np.ndarray, rng: np.random.Generator, noise: DepthNoise) -> np.ndarray:
-    if not isinstance(noise, DepthNoise):
-        raise ConfigError(f"noise must be a DepthNoise, got {type(noise)}")
     valid = np.isfinite(y) & (y > 0)
     out = y.copy()
     if noise.gamma_enabled:
-        alpha = np.float32(rng.gamma(noise.gamma_shape, noise.gamma_scale))
-        out *= alpha
+        if y.ndim == 2:
+            out *= np.float32(rng.gamma(noise.gamma_shape, noise.gamma_scale))
+        else:
+            alpha = rng.gamma(noise.gamma_shape, noise.gamma_scale, size=len(y))
+            out *= alpha.astype(np.float32)[:, None, None]
     if noise.gp_enabled and noise.gp_sigma_m > 0:
         out += sample_gp_noise(y.shape, rng, noise)
     if not valid.all():

@@ -175,3 +175,29 @@ def test_segment_object_empty_raises():
     )
     with pytest.raises(DepthError, match="above the table"):
         segment_object(im)
+
+
+def test_smoothed_normals_of_plane_exact_up_to_mask_border():
+    n_true = np.array([0.2, 0.3, -1.0])
+    n_true /= np.linalg.norm(n_true)
+    depth = plane_depth(SMALL, n_true, [0, 0, 0.6])
+    depth[:, :20] = 0.7  # a different surface left of the mask
+    mask = np.zeros((48, 64), bool)
+    mask[10:40, 20:50] = True
+    normals = compute_normals_from_depth(
+        DepthImage(depth, SMALL), smoothing_px=3.0, smoothing_mask=mask
+    )
+    np.testing.assert_allclose(normals[mask], np.tile(n_true, (mask.sum(), 1)), atol=2e-4)
+
+
+def test_smoothing_reduces_normal_noise(rng):
+    from suctionkit.noise import apply_depth_noise
+
+    im = DepthImage(np.full((48, 64), 0.6, np.float32), SMALL)
+    noisy = apply_depth_noise(im, rng)
+
+    def median_error(smoothing):
+        n = compute_normals_from_depth(noisy, smoothing_px=smoothing)[8:-8, 8:-8]
+        return np.median(np.degrees(np.arccos(np.clip(-n[..., 2], -1, 1))))
+
+    assert median_error(4.0) < 0.5 * median_error(0.0)

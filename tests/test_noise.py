@@ -16,18 +16,27 @@ GP_ONLY = DepthNoise(gamma_enabled=False)
 
 def test_gamma_multiplier_mean_and_variance(rng):
     n = 4000
-    depth = np.full((4, 4), 1.0, np.float32)
-    alphas = np.array([apply_depth_noise(depth, rng, GAMMA_ONLY)[0, 0] for _ in range(n)])
+    depth = np.full((n, 4, 4), 1.0, np.float32)  # a batch: one alpha per image
+    noisy = apply_depth_noise(depth, rng, GAMMA_ONLY)
+    assert noisy.shape == (n, 4, 4)
+    np.testing.assert_array_equal(noisy, np.broadcast_to(noisy[:, :1, :1], noisy.shape))
+    alphas = noisy[:, 0, 0]
     # Gamma(k=1000, theta=0.001): mean k theta = 1, variance k theta^2 = 1e-3.
     assert abs(alphas.mean() - 1.0) < 4 * np.sqrt(1e-3 / n)
     assert alphas.var() == pytest.approx(1e-3, rel=0.1)
     # One multiplier per image: every pixel scales alike.
-    one = apply_depth_noise(depth * 0.5, rng, GAMMA_ONLY)
+    one = apply_depth_noise(depth[0] * 0.5, rng, GAMMA_ONLY)
     np.testing.assert_allclose(one, one[0, 0])
 
 
+def test_single_image_gamma_is_one_draw(rng):
+    ones = np.ones((4, 4), np.float32)
+    alphas = [apply_depth_noise(ones, rng, GAMMA_ONLY)[0, 0] for _ in range(400)]
+    assert np.var(alphas) == pytest.approx(1e-3, rel=0.25)
+
+
 def test_gp_noise_pixel_std_is_sigma(rng):
-    eps = np.stack([sample_gp_noise((48, 64), rng) for _ in range(1500)])
+    eps = sample_gp_noise((1500, 48, 64), rng)  # a batch of independent fields
     assert eps.dtype == np.float32
     assert abs(eps.mean()) < 2e-4
     std_map = eps.std(axis=0)
@@ -44,9 +53,7 @@ def test_gp_noise_without_std_preservation_is_weaker_between_nodes(rng):
 
 def test_gp_noise_spatial_correlation(rng):
     f = 4
-    eps = np.stack(
-        [sample_gp_noise((64, 64), rng, DepthNoise(gp_rescale_factor=f)) for _ in range(600)]
-    )
+    eps = sample_gp_noise((600, 64, 64), rng, DepthNoise(gp_rescale_factor=f))
     eps = eps[:, 8:-8, 8:-8]  # away from the border
 
     def corr(lag):
@@ -106,3 +113,13 @@ def test_bad_inputs_are_named(rng):
         apply_depth_noise(np.zeros((4, 4), np.float32), rng)
     with pytest.raises(DepthError, match="millimetres"):
         apply_depth_noise(np.full((4, 4), 600.0, np.float32), rng)
+
+
+def test_batch_fields_are_independent_and_match_single_draws(rng):
+    eps = sample_gp_noise((400, 32, 32), rng)
+    # Image k and image k + 1 are uncorrelated at the same pixel.
+    assert abs(np.corrcoef(eps[:-1].ravel(), eps[1:].ravel())[0, 1]) < 0.02
+    single = np.stack([sample_gp_noise((32, 32), rng) for _ in range(400)])
+    assert single.std() == pytest.approx(eps.std(), rel=0.05)
+    lag = [np.corrcoef(e[:, :, :-2].ravel(), e[:, :, 2:].ravel())[0, 1] for e in (eps, single)]
+    assert lag[0] == pytest.approx(lag[1], abs=0.03)
