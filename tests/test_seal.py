@@ -249,3 +249,31 @@ def test_ray_budget(cup):
     # 1 centre + n/2 interior + n (k + 1) rim rays = 1 + 4 + 32.
     assert compute_cup_rays(cup).num_rays == 37
     assert SealReason.STRETCH == 5
+
+
+def test_spring_stretches_on_a_plane_match_the_projection_geometry(box, cup):
+    # Random tilts (up to 20 degrees, any direction) and random rolls on the flat top face:
+    # every signed spring stretch equals the closed form of analytic_max_stretch's springs.
+    rng = np.random.default_rng(12)
+    n_grasps = 200
+    theta = rng.uniform(0, np.radians(20), n_grasps)
+    psi = rng.uniform(0, 2 * np.pi, n_grasps)
+    v = np.stack([np.sin(theta) * np.cos(psi), np.sin(theta) * np.sin(psi), -np.cos(theta)], 1)
+    p = np.column_stack([rng.uniform(-0.02, 0.02, (n_grasps, 2)), np.full(n_grasps, TOP)])
+    seal = compute_seal(box, grasps(p, v), cup, rng=rng)
+    r, h, n = cup.radius_m, cup.height_m, cup.num_vertices
+    phi = 2 * np.pi * np.arange(n) / n
+    x, y = seal.frames[:, :, 0], seal.frames[:, :, 1]
+    d = r * (np.cos(phi) * x[:, 2:3] + np.sin(phi) * y[:, 2:3]) / np.cos(theta)[:, None]
+    cone = np.sqrt(r**2 + (h + d) ** 2) / np.hypot(r, h) - 1
+    c1, c2 = cup.perimeter_rest_length_m, cup.flexion_rest_length_m
+    per = np.sqrt(c1**2 + (np.roll(d, -1, axis=1) - d) ** 2) / c1 - 1
+    flex = np.sqrt(c2**2 + (np.roll(d, -2, axis=1) - d) ** 2) / c2 - 1
+    np.testing.assert_allclose(seal.cone_stretch, cone, atol=2e-5)
+    np.testing.assert_allclose(seal.perimeter_stretch, per, atol=2e-5)
+    np.testing.assert_allclose(seal.flexion_stretch, flex, atol=2e-5)
+    worst = np.abs(np.concatenate([cone, per, flex], axis=1)).max(axis=1)
+    np.testing.assert_allclose(seal.max_stretch, worst, atol=2e-5)
+    away = np.abs(worst - cup.max_stretch) > 1e-4
+    np.testing.assert_array_equal(seal.sealed[away], worst[away] <= cup.max_stretch)
+    assert 0.2 < seal.sealed.mean() < 0.9
