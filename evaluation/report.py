@@ -356,44 +356,57 @@ def format_report_markdown(results: dict, figures: dict[str, list[str]] | None =
 
 # ----------------------------------------------------------------------------- figures
 def _plot_curves(block: dict, kind: str, title: str, path: Path) -> None:
+    """One panel per class, one line per planner (same colour in every panel), one legend
+    below the panels; precision-recall panels list each planner's AP in that class."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    classes = block["classes"]
+    classes, planner_names = block["classes"], block["planners"]
     fig, axes = plt.subplots(
-        1, len(classes), figsize=(4.2 * len(classes), 3.8), squeeze=False, sharey=True
+        1, len(classes), figsize=(4.2 * len(classes), 4.4), squeeze=False, sharey=True
     )
     colours = plt.get_cmap("tab10")
+    handles = {}
     for ax, c in zip(axes[0], classes):
-        for i, p in enumerate(block["planners"]):
+        ap_lines, trials = [], 0
+        for i, p in enumerate(planner_names):
             m = block["by_class"][p].get(c)
             if m is None:
                 continue
+            trials = max(trials, m["trials"])
+            style = {"color": colours(i % 10), "lw": 1.5}
             if kind == "success_attempt":
                 curve = m["success_attempt"]
                 x = np.array(curve["attempt_rate"], float)
                 y = np.array([np.nan if v is None else v for v in curve["success_rate"]], float)
                 keep = np.isfinite(y)
-                ax.plot(x[keep], y[keep], "o-", ms=3, lw=1.5, color=colours(i % 10), label=p)
-                ax.set_xlabel("attempt rate")
+                (line,) = ax.plot(x[keep], y[keep], "o-", ms=2.5, **style)
             else:
                 curve = m["precision_recall"]
-                ax.step(
-                    curve["recall"], curve["precision"], where="post", lw=1.5,
-                    color=colours(i % 10),
-                    label=f"{p} (AP {_pct(m['ap'])})",
-                )  # fmt: skip
-                ax.set_xlabel("recall")
-        ax.set_title(f"{c} ({m['trials'] if m else 0} trials / planner)")
+                (line,) = ax.step(curve["recall"], curve["precision"], where="post", **style)
+                ap_lines.append(f"{p}: {_pct(m['ap'])}")
+            handles[p] = line
+        if ap_lines:
+            ax.text(
+                0.03, 0.03, "AP (%)\n" + "\n".join(ap_lines), transform=ax.transAxes,
+                fontsize=6.5, va="bottom", bbox={"fc": "white", "alpha": 0.75, "lw": 0},
+            )  # fmt: skip
+        ax.set_title(f"{c} ({trials} trials per planner)", fontsize=10)
+        ax.set_xlabel("attempt rate" if kind == "success_attempt" else "recall")
         ax.set_xlim(-0.02, 1.02)
         ax.set_ylim(-0.02, 1.05)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="lower left")
     axes[0][0].set_ylabel("success rate" if kind == "success_attempt" else "precision")
     fig.suptitle(title)
-    fig.tight_layout()
+    fig.legend(
+        [handles[p] for p in planner_names if p in handles],
+        [p for p in planner_names if p in handles],
+        loc="lower center", ncol=min(len(handles), 4), fontsize=8, frameon=False,
+    )  # fmt: skip
+    rows = -(-len(handles) // 4)
+    fig.tight_layout(rect=(0, 0.05 + 0.045 * rows, 1, 1))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
