@@ -145,3 +145,15 @@ def test_perturbation_validation():
         Perturbations(friction_mean=1.5)
     with pytest.raises(ConfigError, match="num_samples"):
         compute_robustness(None, top_grasps([0.0]), num_samples=0)
+
+
+def test_large_batches_are_processed_in_blocks(box, cup, monkeypatch):
+    import suctionkit.contact.robust as robust_module
+
+    monkeypatch.setattr(robust_module, "ROBUST_CHUNK_ROWS", 40)  # 4 grasps of 10 samples
+    g = top_grasps([0.0, 0.047] * 7)
+    res = compute_robustness(box, g, cup, num_samples=10, rng=np.random.default_rng(8))
+    assert len(res) == 14 and res.num_samples == 10
+    assert np.all(res.quality[1::2] == 0.0)  # the edge grasps, in every block
+    assert res.quality[0::2].mean() > 0.6  # the centre grasps
+    assert np.all(res.nominal_sealed[0::2]) and not np.any(res.nominal_sealed[1::2])

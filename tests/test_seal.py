@@ -277,3 +277,17 @@ def test_spring_stretches_on_a_plane_match_the_projection_geometry(box, cup):
     away = np.abs(worst - cup.max_stretch) > 1e-4
     np.testing.assert_array_equal(seal.sealed[away], worst[away] <= cup.max_stretch)
     assert 0.2 < seal.sealed.mean() < 0.9
+
+
+def test_blocked_batches_give_the_same_result(box, cup, monkeypatch):
+    import suctionkit.contact.seal as seal_module
+
+    g = grasps(
+        np.column_stack([np.linspace(-0.05, 0.05, 101), np.zeros(101), np.full(101, TOP)]),
+        [DOWN] * 101,
+    )
+    whole = compute_seal(box, g, cup, rng=np.random.default_rng(4))
+    monkeypatch.setattr(seal_module, "SEAL_CHUNK_ROWS", 16)
+    blocked = compute_seal(box, g, cup, rng=np.random.default_rng(4))
+    for name in ("valid", "sealed", "reason", "max_stretch", "rim", "apex", "frames"):
+        np.testing.assert_array_equal(getattr(whole, name), getattr(blocked, name))

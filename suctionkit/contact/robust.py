@@ -24,6 +24,11 @@ from suctionkit.geometry import exp_so3
 
 log = logging.getLogger(__name__)
 
+ROBUST_CHUNK_ROWS = 40000
+"""Perturbed samples per block (one ray cast each): bounds memory for large batches. The
+random draws are made block by block, so results depend on this constant (not on anything
+the caller passes)."""
+
 
 @dataclass(frozen=True)
 class Perturbations:
@@ -183,10 +188,30 @@ def compute_robustness(
     if not (np.isfinite(mass_kg) and mass_kg >= 0):
         raise ConfigError(f"mass_kg={mass_kg!r} must be a finite number >= 0")
     n, j = len(grasps), int(num_samples)
-    m = n * j
-    com = np.asarray(obj.center_of_mass, dtype=np.float64)
     R_wo = np.eye(3) if T_world_object is None else np.asarray(T_world_object, float)[:3, :3]
     gravity = R_wo.T @ np.array([0.0, 0.0, -1.0])
+    chunk = max(1, ROBUST_CHUNK_ROWS // j)
+    parts = [
+        _robust_block(obj, grasps[s], cup, j, rng, pert, gravity, mass_kg)
+        for s in (slice(i, i + chunk) for i in range(0, n, chunk))
+    ]
+    if not parts:
+        parts = [_robust_block(obj, grasps, cup, j, rng, pert, gravity, mass_kg)]
+    return RobustResult(
+        **{
+            f.name: np.concatenate([getattr(b, f.name) for b in parts])
+            for f in fields(RobustResult)
+            if f.name != "num_samples"
+        },
+        num_samples=j,
+    )
+
+
+def _robust_block(obj, grasps, cup, j, rng, pert, gravity, mass_kg) -> RobustResult:
+    """:func:`compute_robustness` for one block of grasps (all samples in one ray cast)."""
+    n = len(grasps)
+    m = n * j
+    com = np.asarray(obj.center_of_mass, dtype=np.float64)
 
     # Perturbed samples, flattened grasp-major: row i * J + s is sample s of grasp i.
     p = np.repeat(grasps.points, j, axis=0)

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import enum
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from functools import lru_cache
 
 import numpy as np
@@ -61,6 +61,9 @@ class SealReason(enum.IntEnum):
     STRETCH = 5
     """A spring changes length by more than ``SuctionCup.max_stretch``."""
 
+
+SEAL_CHUNK_ROWS = 65536
+"""Grasp rows per ray cast (about 2.4 M rays, 58 MB of float32 rays with the default cup)."""
 
 REASON_NAMES = tuple(reason.name.lower() for reason in SealReason)
 """``REASON_NAMES[code]`` is the name of a :class:`SealReason` code."""
@@ -299,11 +302,31 @@ def compute_seal_core(
     Returns
     -------
     SealCore
-    """
-    import open3d as o3d
 
+    Notes
+    -----
+    Batches longer than :data:`SEAL_CHUNK_ROWS` are processed in blocks of that many rows
+    (one ray cast each) to bound memory; the results do not depend on the block size.
+    """
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     approaches = np.asarray(approaches, dtype=np.float64).reshape(-1, 3)
+    m = len(points)
+    roll = np.broadcast_to(np.asarray(roll_rad, dtype=np.float64), (m,))
+    tol = np.broadcast_to(np.asarray(surface_tolerance_m, dtype=np.float64), (m,))
+    if m <= SEAL_CHUNK_ROWS:
+        return _seal_core_block(obj, points, approaches, cup, roll, tol)
+    blocks = [
+        _seal_core_block(obj, points[s], approaches[s], cup, roll[s], tol[s])
+        for s in (slice(i, i + SEAL_CHUNK_ROWS) for i in range(0, m, SEAL_CHUNK_ROWS))
+    ]
+    return SealCore(
+        **{f.name: np.concatenate([getattr(b, f.name) for b in blocks]) for f in fields(SealCore)}
+    )
+
+
+def _seal_core_block(obj, points, approaches, cup, roll_rad, tol) -> SealCore:
+    import open3d as o3d
+
     m = len(points)
     n, k = cup.num_vertices, cup.num_spring_samples
     rays = compute_cup_rays(cup)
@@ -341,7 +364,6 @@ def compute_seal_core(
     # Validity: the centre ray must meet the surface within tolerance of p. A hit well before
     # p is either p lying inside the object (invalid) or p on the surface behind an occluder
     # (a collision during the approach); a distance query on those few rows tells them apart.
-    tol = np.broadcast_to(np.asarray(surface_tolerance_m, dtype=np.float64), (m,))
     valid = ok & ~(centre_hit & (centre > tol))
     early = valid & centre_hit & (centre < -tol)
     occluded = np.zeros(m, dtype=bool)
