@@ -244,7 +244,11 @@ def compute_seal(
         invalid. Defaults to ``TOL.surface_distance_m`` (2 mm: twice the 1 mm standard
         deviation of the grasp-point perturbation, so planner candidates with some noise
         pass, while a point centimetres off the surface does not). ``inf`` disables the check
-        (the cup then seals wherever the approach line first meets the surface).
+        (the cup then seals wherever the approach line first meets the surface). A point whose
+        approach line misses the mesh altogether stays valid and is reported as ``"hole"``
+        (the rim lands around it, e.g. a drilled hole) or ``"no_contact"``. A point on the
+        surface that the approach reaches only through another part of the object is valid
+        and reported as ``"cone_collision"``.
 
     Returns
     -------
