@@ -644,6 +644,15 @@ def run_evaluation(
             judge=tuple(sorted(config.judge.items())),
             depth_noise=tuple(sorted(config.depth_noise.items())),
         )
+    # Fail fast on unknown planners or hyperparameters, before anything is written.
+    for name in dict.fromkeys(config.planners + config.model_planners):
+        backend.create_planner(name, config.planner_params.get(name, {}))
+    unused = sorted(set(config.planner_params) - set(config.planners + config.model_planners))
+    if unused:
+        raise ConfigError(
+            f"planner_params names planner(s) {unused} that this run does not use; "
+            f"its planners are {sorted(set(config.planners + config.model_planners))}"
+        )
     records = prepare_run_dir(out_dir, config, resume)
     done = {record_key(r) for r in records}
     units = plan_units(config, list_objects(backend, config), done)

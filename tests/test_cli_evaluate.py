@@ -44,8 +44,10 @@ def test_options_reach_the_config():
     config = resolve_config(
         parse(["--object-sets", "adversarial", "--planners", "centroid", "--trials", "5",
                "--seed", "3", "--max-objects", "2", "--protocol", "known-best",
-               "--mesh-grasps", "50"])
+               "--mesh-grasps", "50", "--planner-param", "centroid.num_candidates=20",
+               "--planner-param", "centroid.name_tag=x"])
     )  # fmt: skip
+    assert config.planner_params == {"centroid": {"num_candidates": 20, "name_tag": "x"}}
     assert config.object_sets == ("adversarial",)
     assert config.protocols == ("known-best",)
     assert config.planners == () and config.model_planners == ("centroid",)
@@ -56,6 +58,9 @@ def test_bad_options_exit_with_a_message(capsys):
     with pytest.raises(SystemExit):
         main(["evaluate", "--trials", "0"])
     assert "--trials" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["evaluate", "--planner-param", "centroid=3"])
+    assert "PLANNER.PARAM=VALUE" in capsys.readouterr().err
 
 
 def test_unknown_planner_names_the_close_match(capsys, tmp_path):
@@ -109,3 +114,14 @@ def test_tiny_real_evaluation_end_to_end(capsys, tmp_path):
     # Resuming a finished run runs nothing and rewrites the same report.
     assert main([*argv, "--resume"]) == 0
     assert len((out / "trials.jsonl").read_text().splitlines()) == 2
+
+
+def test_bad_planner_hyperparameter_fails_before_any_trial(capsys, tmp_path):
+    out = tmp_path / "run"
+    rc = main(["evaluate", "--planners", "centroid", "--planner-param", "centroid.bogus=1",
+               "--out", str(out), "--no-progress"])  # fmt: skip
+    assert rc == 2 and "bogus" in capsys.readouterr().err
+    assert not (out / "trials.jsonl").exists()
+    rc = main(["evaluate", "--planners", "centroid", "--planner-param", "pc3d.num_candidates=5",
+               "--out", str(out), "--no-progress"])  # fmt: skip
+    assert rc == 2 and "does not use" in capsys.readouterr().err

@@ -45,6 +45,24 @@ def _nonnegative_int(text: str) -> int:
     return value
 
 
+def _planner_param(text: str) -> tuple[str, str, object]:
+    """``NAME.KEY=VALUE`` -> ``(name, key, value)``; VALUE is JSON when it parses, else text."""
+    import json
+
+    target, sep, raw = text.partition("=")
+    name, dot, key = target.partition(".")
+    if not (sep and dot and name and key):
+        raise argparse.ArgumentTypeError(
+            f"expected PLANNER.PARAM=VALUE (e.g. planarity_centroid.num_candidates=200), "
+            f"got {text!r}"
+        )
+    try:
+        value = json.loads(raw)
+    except json.JSONDecodeError:
+        value = raw
+    return name, key, value
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from evaluation.config import DEFAULT_OBJECT_SETS, DEFAULT_TRIALS
 
@@ -67,6 +85,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="A,B",
         help="registered planner names (see `suctionkit planners`); default: every registered "
         "planner for the novel protocol, every known-model planner for the known-model ones",
+    )
+    parser.add_argument(
+        "--planner-param",
+        type=_planner_param,
+        action="append",
+        default=None,
+        metavar="PLANNER.PARAM=VALUE",
+        help="a planner hyperparameter (repeatable), e.g. planarity_centroid.num_candidates=200",
     )
     parser.add_argument(
         "--protocol",
@@ -161,6 +187,11 @@ def resolve_config(args: argparse.Namespace):
     ):
         if value is not None:
             changes[field] = value
+    if args.planner_param:
+        params: dict = {}
+        for name, key, value in args.planner_param:
+            params.setdefault(name, {})[key] = value
+        changes["planner_params"] = params
     data = {**base.to_dict(), **changes}
     return EvaluationConfig.from_dict(data)
 
