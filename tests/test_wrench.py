@@ -37,7 +37,8 @@ def tau_max(cup):
 
 def test_gravity_wrench():
     np.testing.assert_allclose(compute_gravity_wrench(None), [0, 0, -MG, 0, 0, 0])
-    # Object rolled 90 degrees about world x: world -z is object +y... R^T (0, 0, -1).
+    # Object rolled +90 degrees about world x maps object +y to world +z, so gravity (world -z)
+    # is object -y: R^T (0, 0, -1) = (0, -1, 0).
     T = make_transform(exp_so3([[np.pi / 2, 0, 0]])[0])
     np.testing.assert_allclose(
         compute_gravity_wrench(None, 2.0, T), [0, -2 * MG, 0, 0, 0, 0], atol=1e-12

@@ -102,8 +102,9 @@ def compute_gravity_wrench(obj, mass_kg: float = 1.0, T_world_object=None) -> np
     Parameters
     ----------
     obj : ObjectModel
-        Unused except for documentation symmetry: the wrench is taken about its centre of
-        mass, so its torque part is zero.
+        The object (kept for a uniform signature): gravity acts at its centre of mass, the
+        point object wrenches are taken about, so the torque is zero and only the pose
+        matters. The mass is ``mass_kg``, not ``obj.mass_kg``.
     mass_kg : float
         The authors' code uses 1.0 kg for every object.
     T_world_object : (4, 4) float, optional
