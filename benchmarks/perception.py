@@ -30,16 +30,22 @@ from suctionkit.thumbnail import compute_pose_features, compute_thumbnails
 RESULTS = Path(__file__).resolve().parent / "results" / "perception.json"
 
 
-def rate(fn, count: int, repeats: int) -> tuple[float, float]:
-    """(median, best) items per second of ``fn()``, which processes ``count`` items."""
-    fn()  # warm caches (ray-casting structures, ray tables, lru caches)
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    times = np.asarray(times)
-    return float(count / np.median(times)), float(count / times.min())
+def measure(cases, repeats: int) -> list[tuple[float, float]]:
+    """(median, best) items per second of each case ``(name, unit, fn, count)``.
+
+    Repeats are interleaved across cases, so that load from other processes on the shared CPU
+    affects every case alike.
+    """
+    for _, _, fn, _ in cases:
+        fn()  # warm caches (ray-casting structures, ray tables, lru caches)
+    times = np.zeros((repeats, len(cases)))
+    for r in range(repeats):
+        for k, (_, _, fn, _) in enumerate(cases):
+            t0 = time.perf_counter()
+            fn()
+            times[r, k] = time.perf_counter() - t0
+    counts = np.array([c[3] for c in cases], dtype=float)
+    return [(float(n / np.median(t)), float(n / t.min())) for n, t in zip(counts, times.T)]
 
 
 def main(argv=None) -> dict:
@@ -78,6 +84,12 @@ def main(argv=None) -> dict:
         for i, T in enumerate(cams):
             render_depth(scenes[i % 3], cam, T, compute_normals=False)
 
+    clean_images = [render_depth(s, cam, T, compute_normals=False) for s, T in zip(scenes, cams)]
+
+    def noise_only():
+        for i in range(n_render):
+            apply_depth_noise(clean_images[i % 3], rng)
+
     noisy = [apply_depth_noise(render_depth(s, cam, T), rng) for s, T in zip(scenes, cams)]
     n_cand = 1000
 
@@ -89,41 +101,27 @@ def main(argv=None) -> dict:
     n_thumb = 50_000
     batch = grasps[np.arange(n_thumb) % len(grasps)]
 
+    buffer = np.zeros((n_thumb, 32, 32), dtype=np.float32)
+
     def thumbnails():
-        compute_thumbnails(noisy[1], batch)
+        compute_thumbnails(noisy[1], batch, out=buffer)
         compute_pose_features(batch)
 
+    def thumbnails_fresh():
+        compute_thumbnails(noisy[1], batch)
+
+    cases = [
+        ("noisy renders (640x480, no normals)", "renders/s", noisy_renders(False), n_render),
+        ("noisy renders (with normals)", "renders/s", noisy_renders(True), n_render),
+        ("clean renders (no noise, no normals)", "renders/s", clean_renders, n_render),
+        ("depth noise only (Gamma + GP)", "images/s", noise_only, n_render),
+        ("noisy renders, new scene each (BVH build)", "renders/s", renders_new_scene, 6),
+        ("image grasp candidates (estimated normals)", "grasps/s", candidates, 3 * n_cand),
+        ("thumbnails 96->32 + pose features (batch 50k)", "thumbs/s", thumbnails, n_thumb),
+        ("thumbnails, fresh 200 MB output each call", "thumbs/s", thumbnails_fresh, n_thumb),
+    ]
     rows = [
-        (
-            "noisy renders (640x480, no normals)",
-            "renders/s",
-            *rate(noisy_renders(False), n_render, repeats),
-        ),
-        (
-            "noisy renders (with normals)",
-            "renders/s",
-            *rate(noisy_renders(True), n_render, repeats),
-        ),
-        (
-            "clean renders (no noise, no normals)",
-            "renders/s",
-            *rate(clean_renders, n_render, repeats),
-        ),
-        (
-            "noisy renders, new scene each (BVH build)",
-            "renders/s",
-            *rate(renders_new_scene, 6, repeats),
-        ),
-        (
-            "image grasp candidates (estimated normals)",
-            "grasps/s",
-            *rate(candidates, 3 * n_cand, repeats),
-        ),
-        (
-            "thumbnails 96->32 + pose features (batch 50k)",
-            "thumbs/s",
-            *rate(thumbnails, n_thumb, repeats),
-        ),
+        (name, unit, *stats) for (name, unit, _, _), stats in zip(cases, measure(cases, repeats))
     ]
     width = max(len(r[0]) for r in rows)
     print(f"{'measurement':<{width}}  {'unit':<10} {'median':>10} {'best':>10}")

@@ -59,7 +59,6 @@ def _table_depth(scene: Scene, intrinsics: CameraIntrinsics, T: np.ndarray):
     ]
     with np.errstate(divide="ignore"):
         t = np.float32(-c[2]) / dz
-    t[~(t > 0)] = np.inf
     hx, hy = scene.table_size_m[0] / 2, scene.table_size_m[1] / 2
 
     def inside(x, y):
@@ -73,6 +72,7 @@ def _table_depth(scene: Scene, intrinsics: CameraIntrinsics, T: np.ndarray):
     # corners hit in front of the camera: if the corners lie on the table, so does every pixel.
     full = all(inside(x, y) for x in (xs[0], xs[-1]) for y in (ys[0], ys[-1]))
     if not full:
+        t[~(t > 0)] = np.inf
         X = c[0] + t * ((R[0, 0] * xs)[None, :] + (R[0, 1] * ys + R[0, 2])[:, None])
         Y = c[1] + t * ((R[1, 0] * xs)[None, :] + (R[1, 1] * ys + R[1, 2])[:, None])
         with np.errstate(invalid="ignore"):
@@ -157,11 +157,12 @@ def render_depth(
             flip = np.einsum("ij,ij->i", n_cam, d_hit) > 0
             n_cam[flip] *= -1.0
             normals[v0:v1, u0:u1][nearer] = n_cam
-    hit = np.isfinite(depth)
-    if not hit.any():
-        raise CameraError(
-            "render_depth: no ray hits the scene; check T_world_camera (it must look at the "
-            f"table or the objects), got camera at {T[:3, 3].tolist()}"
-        )
-    depth[~hit] = 0.0
+    if not table_full:
+        hit = np.isfinite(depth)
+        if not hit.any():
+            raise CameraError(
+                "render_depth: no ray hits the scene; check T_world_camera (it must look at the "
+                f"table or the objects), got camera at {T[:3, 3].tolist()}"
+            )
+        depth[~hit] = 0.0
     return DepthImage._from_trusted(depth, intrinsics, T, mask, normals)

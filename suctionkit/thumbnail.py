@@ -53,6 +53,7 @@ def compute_sampling_grid(
     crop_px: int = CROP_PX,
     out_px: int = OUT_PX,
     image_scale: tuple[float, float] = (1.0, 1.0),
+    out: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Source-image coordinates of every thumbnail pixel.
 
@@ -71,6 +72,8 @@ def compute_sampling_grid(
     image_scale : (sx, sy)
         Coordinates are returned in an image resized by these factors
         (``u' = (u + 0.5) sx - 0.5``), so that a downsampled image can be sampled directly.
+    out : pair of (N, out_px, out_px) float32 arrays, optional
+        Buffers to write the maps into.
 
     Returns
     -------
@@ -87,9 +90,12 @@ def compute_sampling_grid(
     col = offsets[None, None, :]
     row = offsets[None, :, None]
     # One full-size pass per map: (N, 1, out) + (N, out, 1).
-    map_u = (cu + col * (av * sx)) + row * (au * sx)
-    map_v = (cv - col * (au * sy)) + row * (av * sy)
-    return map_u, map_v
+    if out is None:
+        n = len(pixels)
+        out = (np.empty((n, out_px, out_px), np.float32), np.empty((n, out_px, out_px), np.float32))
+    np.add(cu + col * (av * sx), row * (au * sx), out=out[0])
+    np.add(cv - col * (au * sy), row * (av * sy), out=out[1])
+    return out
 
 
 def compute_thumbnails(
@@ -99,6 +105,7 @@ def compute_thumbnails(
     out_px: int = OUT_PX,
     intrinsics=None,
     missing_value: float = 0.0,
+    out: np.ndarray | None = None,
 ) -> np.ndarray:
     """Rotated depth thumbnails of a batch of grasps, by batched sampling-grid remaps.
 
@@ -120,6 +127,9 @@ def compute_thumbnails(
     missing_value : float
         Value written where no valid depth lies under a thumbnail pixel (outside the image or
         on missing depth).
+    out : (N, out_px, out_px) float32 C-contiguous array, optional
+        Buffer to write into (a training loop can reuse one; a fresh large array costs its
+        page faults on every call).
 
     Returns
     -------
@@ -139,7 +149,15 @@ def compute_thumbnails(
         if int(value) != value or value < 1:
             raise DepthError(f"{name}={value!r} must be a positive integer")
     n = len(grasps)
-    out = np.empty((n, out_px, out_px), dtype=np.float32)
+    if out is None:
+        out = np.empty((n, out_px, out_px), dtype=np.float32)
+    elif (
+        out.shape != (n, out_px, out_px) or out.dtype != np.float32 or not out.flags["C_CONTIGUOUS"]
+    ):
+        raise DepthError(
+            f"out must be a C-contiguous float32 array of shape {(n, out_px, out_px)}, got "
+            f"{out.dtype} {out.shape}"
+        )
     if n == 0:
         return out
     if grasps.pixels is None:
@@ -164,16 +182,25 @@ def compute_thumbnails(
     missing = np.float32(missing_value)
     flat = out.reshape(n, out_px * out_px)
     corners = [0, out_px - 1, out_px * (out_px - 1), out_px * out_px - 1]
-    chunk = max(1, min(CHUNK, MAX_REMAP_ROWS))
+    chunk = max(1, min(CHUNK, MAX_REMAP_ROWS, n))
+    buffers = np.empty((2, chunk, out_px, out_px), dtype=np.float32)
     for start in range(0, n, chunk):
         rows = slice(start, min(n, start + chunk))
+        m = rows.stop - rows.start
         mu, mv = compute_sampling_grid(
-            grasps.pixels[rows], axes[rows], crop_px, out_px, image_scale
+            grasps.pixels[rows],
+            axes[rows],
+            crop_px,
+            out_px,
+            image_scale,
+            (buffers[0, :m], buffers[1, :m]),
         )
-        mu = mu.reshape(len(mu), -1)
-        mv = mv.reshape(len(mv), -1)
+        mu = mu.reshape(m, -1)
+        mv = mv.reshape(m, -1)
         if weight is None:
-            flat[rows] = cv2.remap(clean, mu, mv, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+            cv2.remap(
+                clean, mu, mv, cv2.INTER_LINEAR, dst=flat[rows], borderMode=cv2.BORDER_REPLICATE
+            )
         else:
             num = cv2.remap(clean, mu, mv, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
             den = cv2.remap(weight, mu, mv, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)

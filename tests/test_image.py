@@ -201,3 +201,14 @@ def test_smoothing_reduces_normal_noise(rng):
         return np.median(np.degrees(np.arccos(np.clip(-n[..., 2], -1, 1))))
 
     assert median_error(4.0) < 0.5 * median_error(0.0)
+
+
+def test_crop_keeps_geometry():
+    depth = plane_depth(SMALL, [0.1, 0.2, -1.0], [0, 0, 0.6])
+    im = DepthImage(depth, SMALL, mask=np.ones((48, 64), bool))
+    sub = im.crop(10, 30, 5, 45)
+    assert sub.shape == (20, 40) and sub.intrinsics.width == 40 and sub.mask.shape == (20, 40)
+    full = im.to_point_cloud().points.reshape(48, 64, 3)[10:30, 5:45]
+    np.testing.assert_allclose(sub.to_point_cloud().points.reshape(20, 40, 3), full, rtol=1e-6)
+    with pytest.raises(DepthError, match="empty"):
+        im.crop(30, 10, 0, 5)

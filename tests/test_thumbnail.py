@@ -79,6 +79,9 @@ def test_batch_equals_singles_and_no_downsampling_path(rng):
     pts = CAM.deproject(pixels, np.full(50, 0.5))
     g = SuctionGrasps.from_arrays(pts, approaches, frame="camera", pixels=pixels)
     batch = compute_thumbnails(GRADIENT_U, g)
+    buffer = np.full((50, 32, 32), np.nan, np.float32)
+    assert compute_thumbnails(GRADIENT_U, g, out=buffer) is buffer
+    np.testing.assert_array_equal(buffer, batch)
     singles = np.concatenate([compute_thumbnails(GRADIENT_U, g[i]) for i in range(0, 50, 7)])
     np.testing.assert_array_equal(batch[::7], singles)
     axes = compute_image_axes(g, CAM.fx, CAM.fy)
