@@ -125,3 +125,37 @@ def test_bad_planner_hyperparameter_fails_before_any_trial(capsys, tmp_path):
     rc = main(["evaluate", "--planners", "centroid", "--planner-param", "pc3d.num_candidates=5",
                "--out", str(out), "--no-progress"])  # fmt: skip
     assert rc == 2 and "does not use" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_killed_evaluation_resumes_to_every_trial_exactly_once(tmp_path):
+    """SIGKILL a real `suctionkit evaluate` once records appear, then resume it."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    pytest.importorskip("evaluation.objectsets")
+    out = tmp_path / "run"
+    argv = [sys.executable, "-m", "suctionkit", "evaluate", "--object-sets", "basic",
+            "--max-objects", "3", "--trials", "2", "--planners", "centroid,pc3d",
+            "--out", str(out), "--no-progress"]  # fmt: skip
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    trials = out / "trials.jsonl"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if trials.exists() and trials.read_bytes().count(b"\n") >= 3:
+            break
+        time.sleep(0.05)
+    if proc.poll() is None:
+        os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    before = trials.read_bytes().count(b"\n")
+    assert 3 <= before < 12  # killed mid-run
+    done = subprocess.run([*argv, "--resume"], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    records = [json.loads(line) for line in trials.read_text().splitlines()]
+    keys = [(r["object"], r["planner"], r["trial"]) for r in records]
+    assert len(keys) == len(set(keys)) == 3 * 2 * 2
+    assert (out / "report.md").exists()
