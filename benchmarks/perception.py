@@ -133,6 +133,7 @@ def main(argv=None) -> dict:
         "intrinsics": cam.to_dict(),
         "repeats": repeats,
         "cpu_count": os.cpu_count(),
+        "load_average_1_5_15min": list(os.getloadavg()),
         "platform": platform.platform(),
         "time_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "targets": {"noisy renders (640x480, no normals)": 60.0, "thumbnails": 50_000.0},

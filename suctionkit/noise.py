@@ -49,8 +49,11 @@ class DepthNoise:
     gp_sigma_m: float = 0.005
     """Standard deviation of the additive correlated noise eps, metres (paper)."""
     gp_rescale_factor: float = 4.0
-    """Spacing, in pixels, of the coarse grid of i.i.d. samples that is upsampled bicubically
-    to approximate the Gaussian process (authors' GQCNN-3.0 training config: 4)."""
+    """Spacing, in pixels of the image the noise is applied to, of the coarse grid of i.i.d.
+    samples that is upsampled bicubically to approximate the Gaussian process (authors'
+    GQCNN-3.0 training config: 4, applied to 32 x 32 thumbnails). On a full 640 x 480 image
+    that is later cut into 96 px crops scaled to 32 px, a factor of 12 gives the same noise in
+    thumbnail space."""
     gp_preserve_std: bool = True
     """Rescale the upsampled field so every pixel has std ``gp_sigma_m`` exactly."""
     gamma_enabled: bool = True

@@ -212,3 +212,17 @@ def test_crop_keeps_geometry():
     np.testing.assert_allclose(sub.to_point_cloud().points.reshape(20, 40, 3), full, rtol=1e-6)
     with pytest.raises(DepthError, match="empty"):
         im.crop(30, 10, 0, 5)
+
+
+def test_depth_png_errors(tmp_path):
+    import cv2
+
+    cv2.imwrite(str(tmp_path / "rgb.png"), np.full((4, 4), 7, np.uint8))
+    with pytest.raises(DepthError, match="8-bit"):
+        load_depth(tmp_path / "rgb.png")
+    far = np.ones((4, 4), np.float32)
+    far[0, 0] = 70.0  # beyond 65.535 m
+    with pytest.raises(DepthError, match="16-bit"):
+        save_depth(tmp_path / "far.png", far)
+    with pytest.raises(DepthError, match="no such"):
+        load_depth(tmp_path / "missing.npy")
