@@ -202,6 +202,8 @@ def apply_depth_noise(depth, rng: np.random.Generator, noise: DepthNoise = Depth
         noisy = _apply(depth.depth_m, rng, noise)
         return DepthImage._from_trusted(noisy, depth.intrinsics, depth.T_world_camera, depth.mask)
     arr = np.asarray(depth)
+    if arr.ndim == 3 and arr.shape[2] == 1:  # (H, W, 1): one image with a channel axis
+        arr = arr[..., 0]
     if arr.ndim == 3:
         if arr.shape[0] == 0:
             return arr.astype(np.float32)

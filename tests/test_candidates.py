@@ -98,3 +98,22 @@ def test_bad_inputs(rng):
         sample_image_grasps(im, 5, rng, max_approach_angle_deg=120)
     with pytest.raises(DepthError, match="DepthImage"):
         sample_image_grasps(im.depth_m, 5, rng)
+
+
+def test_noisy_box_top_candidates_point_down(box, rng):
+    """With the paper's depth noise, smoothed normals on a flat top still point straight in."""
+    from suctionkit.noise import apply_depth_noise
+
+    cam = CameraIntrinsics.primesense()
+    clean = render_depth(
+        create_scene(box, box.stable_poses[0]), cam, create_look_at([0, 0, 0.6], [0, 0, 0])
+    )
+    noisy = apply_depth_noise(clean, rng)
+    assert noisy.normals_camera is None  # estimated, not the renderer's
+    g = sample_image_grasps(noisy, 500, rng, max_approach_angle_deg=60.0)
+    error_deg = np.degrees(np.arccos(np.clip(g.approaches[:, 2], -1, 1)))  # truth: (0, 0, 1)
+    assert np.median(error_deg) < 15.0
+    unsmoothed = sample_image_grasps(
+        noisy, 500, rng, max_approach_angle_deg=90.0, normal_smoothing_px=0
+    )
+    assert np.median(np.degrees(np.arccos(unsmoothed.approaches[:, 2]))) > 30.0
