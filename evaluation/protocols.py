@@ -126,12 +126,13 @@ def run_known_unit(backend, config: EvaluationConfig, unit: TrialUnit, emit) -> 
     outcomes: dict = {}  # identical (trial, grasp) executions are judged once
     for planner_name in dict.fromkeys(p for p, _ in unit.todo):
         trials = [t for p, t in unit.todo if p == planner_name]
-        error, elapsed = None, None
+        error, elapsed, model_known = None, None, False
         qualities = np.zeros(0)
         try:
             planner = backend.create_planner(
                 planner_name, config.planner_params.get(planner_name, {})
             )
+            model_known = bool(getattr(planner, "requires_model", False))
             obs = backend.observation(depth, obj, T_world_object, planner)
             scored = candidates if picks is None else candidates[picks]
             start = time.perf_counter()
@@ -153,6 +154,15 @@ def run_known_unit(backend, config: EvaluationConfig, unit: TrialUnit, emit) -> 
                     grasp, quality = candidates[int(picks[j])], qualities[j]
             emit(
                 judge_grasp(
-                    backend, scene, planner_name, t, grasp, quality, elapsed, error, outcomes
-                )
+                    backend,
+                    scene,
+                    planner_name,
+                    t,
+                    grasp,
+                    quality,
+                    elapsed,
+                    error,
+                    outcomes,
+                    model_known,
+                )  # fmt: skip
             )

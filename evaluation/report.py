@@ -157,6 +157,10 @@ def compute_results(records: list[dict], config: dict | None = None) -> dict:
                 by_object[p][name]["class"] = group[0]["class"]
         out["protocols"][protocol] = {
             "planners": planners,
+            "model_known": {
+                p: any(r.get("model_known", False) for r in rows if r["planner"] == p)
+                for p in planners
+            },
             "classes": classes,
             "trials": len(rows),
             "by_class": by_class,
@@ -222,8 +226,9 @@ def _novel_section(block: dict) -> str:
         header += [f"{c.capitalize()} AP (%)", f"{c.capitalize()} Success (%) [95% CI]"]
     header += ["Trials", "Plan time (s)"]
     rows = []
+    known = block.get("model_known", {})
     for p in block["planners"]:
-        row = [p]
+        row = [p + (" \u2020" if known.get(p) else "")]
         for c in classes:
             m = block["by_class"][p].get(c)
             if m is None:
@@ -240,6 +245,12 @@ def _novel_section(block: dict) -> str:
         "## Novel objects (paper Table III, Fig. 7)\n\n"
         "Plan one grasp from a noisy depth image of the object in a random resting pose.\n\n"
         + _md_table(header, rows)
+        + (
+            "\n\n\u2020 known-model planner: given the object's mesh and true pose besides the "
+            "image, so not a point-cloud policy like the paper's Table III rows."
+            if any(known.get(p) for p in block["planners"])
+            else ""
+        )
     )
 
 

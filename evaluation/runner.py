@@ -24,7 +24,8 @@ Protocols (see :data:`evaluation.config.PROTOCOLS`):
 
 Record fields: ``protocol, object_set, object, class, planner, trial, seed, T_world_object,
 T_world_camera, grasp ({"point", "approach"} in the world frame, or None), quality (None without
-a quality), success, reason, phase, planning_time_s, outcome (the judge's full dict), error``.
+a quality), success, reason, phase, planning_time_s, model_known (the planner was given the
+object's mesh and pose), outcome (the judge's full dict), error``.
 ``reason`` is the judge's reason, or ``"no_grasp"`` (the planner returned nothing; not executed),
 ``"planner_error"`` (the planner raised; a failure of that planner) or ``"error"`` (setting up or
 judging the trial raised; kept out of the metrics and listed in the report).
@@ -176,6 +177,14 @@ class TrialWriter:
         self.close()
 
 
+def format_error(exc: BaseException) -> str:
+    """``"TypeName: message"`` of an exception, for records and logs."""
+    return f"{type(exc).__name__}: {exc}"
+
+
+NO_GRASP_OUTCOME = {"success": False, "reason": "no_grasp", "phase": None}
+
+
 def _float_or_none(value) -> float | None:
     if value is None:
         return None
@@ -245,6 +254,7 @@ def make_record(
     quality=None,
     planning_time_s: float | None = None,
     error: str | None = None,
+    model_known: bool = False,
 ) -> dict:
     """One JSON-ready trial record (see the module docstring for the fields)."""
     unit = scene.unit
@@ -270,6 +280,7 @@ def make_record(
         "reason": str(outcome.get("reason", "")),
         "phase": outcome.get("phase"),
         "planning_time_s": _float_or_none(planning_time_s),
+        "model_known": bool(model_known),
         "outcome": _jsonable(outcome),
         "error": error,
     }
@@ -295,13 +306,6 @@ def emit_setup_failure(scene: TrialScene, exc: Exception, emit) -> None:
 
 
 # ----------------------------------------------------------------------------- services
-def format_error(exc: BaseException) -> str:
-    return f"{type(exc).__name__}: {exc}"
-
-
-NO_GRASP_OUTCOME = {"success": False, "reason": "no_grasp", "phase": None}
-
-
 @lru_cache(maxsize=8)
 def _object_set(name: str):
     from evaluation.objectsets import load_object_set
@@ -342,13 +346,7 @@ class SimulationBackend:
     # -- objects
     def list_objects(self, object_set: str) -> list[tuple[str, str]]:
         """``[(object name, object class)]`` of a set, in the set's order."""
-        oset = _object_set(object_set)
-        out = []
-        for spec in oset.specs:
-            name = getattr(spec, "name", spec)
-            cls = getattr(spec, "object_class", None) or getattr(spec, "category", None)
-            out.append((str(name), str(cls or object_set)))
-        return out
+        return [(spec.name, spec.object_class) for spec in _object_set(object_set).specs]
 
     def load_object(self, object_set: str, object_name: str):
         return _load_object(object_set, object_name)
@@ -469,11 +467,12 @@ def run_novel_unit(backend, config: EvaluationConfig, unit: TrialUnit, emit) -> 
         emit_setup_failure(scene, exc, emit)
         return
     for planner_name, t in unit.todo:
-        grasp, quality, elapsed, error = None, None, None, None
+        grasp, quality, elapsed, error, model_known = None, None, None, None, False
         try:
             planner = backend.create_planner(
                 planner_name, config.planner_params.get(planner_name, {})
             )
+            model_known = bool(getattr(planner, "requires_model", False))
             obs = backend.observation(depth, obj, T_world_object, planner)
             plan_rng = derive_rng(seed, name, t, STREAM_PLAN, compute_stable_hash(planner_name))
             start = time.perf_counter()
@@ -486,7 +485,10 @@ def run_novel_unit(backend, config: EvaluationConfig, unit: TrialUnit, emit) -> 
         except Exception as exc:
             error = format_error(exc)
             log.warning("planner %s failed on %s trial %d: %s", planner_name, name, t, error)
-        emit(judge_grasp(backend, scene, planner_name, t, grasp, quality, elapsed, error))
+        record = judge_grasp(
+            backend, scene, planner_name, t, grasp, quality, elapsed, error, None, model_known
+        )
+        emit(record)
 
 
 def judge_grasp(
@@ -499,6 +501,7 @@ def judge_grasp(
     planning_time_s: float | None,
     planner_error: str | None = None,
     outcome_cache: dict | None = None,
+    model_known: bool = False,
 ) -> dict:
     """Execute a planned grasp (world frame) in the judge and build its record.
 
@@ -509,8 +512,9 @@ def judge_grasp(
     if planner_error is not None:
         outcome = {"success": False, "reason": "planner_error", "phase": "plan"}
         return make_record(
-            scene, planner_name, trial, outcome, None, None, planning_time_s, planner_error
-        )
+            scene, planner_name, trial, outcome, None, None, planning_time_s, planner_error,
+            model_known,
+        )  # fmt: skip
     if grasp is None or len(grasp) == 0:
         return make_record(
             scene, planner_name, trial, NO_GRASP_OUTCOME, None, None, planning_time_s

@@ -341,6 +341,7 @@ def test_report_tables_figures_and_results(tmp_path):
     json.loads((tmp_path / "results.json").read_text())
     md = (tmp_path / "report.md").read_text()
     assert "| planarity | " in md and "(81)" in md and "(74)" in md
+    assert "\u2020" not in md  # no known-model planner in the novel protocol here
     assert "Table II" in md and "Table IV" in md and "Rank Correlation" in md
     for protocol in ("novel", "known-best", "known-random"):
         for kind in ("success_attempt", "precision_recall"):
