@@ -8,7 +8,7 @@ rate is extrapolated; the fast/QP ratio compares wrench-only rates on the same g
 
 Usage::
 
-    python benchmarks/contact.py [--grasps 1000] [--samples 10] [--qp-grasps 200] [--repeats 3]
+    python benchmarks/contact.py [--grasps 1000] [--samples 10] [--qp-grasps 200] [--repeats 7]
 
 Prints a table and writes ``benchmarks/results/contact.json``.
 """
@@ -112,7 +112,7 @@ def main(argv=None):
     parser.add_argument("--grasps", type=int, default=1000)
     parser.add_argument("--samples", type=int, default=10)
     parser.add_argument("--qp-grasps", type=int, default=200)
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--output", type=Path, default=RESULTS)
     args = parser.parse_args(argv)
 

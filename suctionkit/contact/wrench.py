@@ -286,7 +286,14 @@ def solve_ring_fast(
     idx = np.flatnonzero(todo)
     if len(idx):
         proj[idx], upper[idx] = _projected_gradient(
-            R[idx], d[idx], a_out[idx], proj[idx], lim.take(idx), s_max2[idx], s_min2[idx]
+            R[idx],
+            d[idx],
+            a_out[idx],
+            proj[idx],
+            lim.take(idx),
+            s_max2[idx],
+            s_min2[idx],
+            decide=None if need_residual else TOL.wrench_residual,
         )
     alpha[out], residual[out] = proj, upper
     return residual, alpha
@@ -326,24 +333,38 @@ def ring_feasible(alpha: np.ndarray, limits: RingLimits) -> np.ndarray:
     )
 
 
-def _projected_gradient(R, d, a_star, alpha, limits, s_max2, s_min2):
+def _projected_gradient(R, d, a_star, alpha, limits, s_max2, s_min2, decide=None):
     """Minimise ``||G (alpha - a*)||^2`` over the ring set by projected gradient.
 
     With ``g = G^T G (alpha - a*)`` (half the gradient, eigenvalues of ``G^T G`` in
     ``[sigma_min^2, sigma_max^2]``) the step ``2 / (sigma_max^2 + sigma_min^2)`` is the optimal
-    fixed step: the gradient map contracts by ``(kappa - 1) / (kappa + 1)``,
+    fixed step: the gradient map contracts by ``q = (kappa - 1) / (kappa + 1)``,
     ``kappa = sigma_max^2 / sigma_min^2``, and the projection is non-expansive, so the
     iterates converge linearly at that rate (about 0.05 per step for a 5 cm lever arm).
+
+    With ``decide`` (a residual threshold) a row stops as soon as its verdict is certain: its
+    residual is at most ``decide``, or the contraction bound
+    ``|alpha_k - alpha_opt| <= q / (1 - q) |alpha_k - alpha_{k-1}|`` shows that the optimum's
+    residual exceeds it. The returned residual then lies on the correct side of ``decide``.
     """
     step = 2.0 / (s_max2 + s_min2)
+    kappa = s_max2 / s_min2
+    ratio = (kappa - 1.0) / 2.0  # q / (1 - q) with q = (kappa - 1) / (kappa + 1)
+    s_max = np.sqrt(s_max2)
     active = np.arange(len(alpha))
     for _ in range(PG_MAX_ITERATIONS):
         a = alpha[active]
-        g = _apply_Gt(R[active], d[active], _apply_G(R[active], d[active], a - a_star[active]))
+        Ra, da, sa = R[active], d[active], a_star[active]
+        g = _apply_Gt(Ra, da, _apply_G(Ra, da, a - sa))
         new = project_ring(a - step[active, None] * g, limits.take(active))
-        moved = np.max(np.abs(new - a), axis=1)
+        delta = new - a
         alpha[active] = new
-        keep = moved > PG_STEP_TOL * (1.0 + np.max(np.abs(new), axis=1))
+        keep = np.max(np.abs(delta), axis=1) > PG_STEP_TOL * (1.0 + np.max(np.abs(new), axis=1))
+        if decide is not None:
+            f = np.sum(_apply_G(Ra, da, new - sa) ** 2, axis=1)
+            err = ratio[active] * np.linalg.norm(delta, axis=1)
+            lower = np.maximum(np.sqrt(f) - s_max[active] * err, 0.0) ** 2
+            keep &= (f > decide) & (lower <= decide)
         active = active[keep]
         if not len(active):
             break
