@@ -9,8 +9,10 @@ above the table.
 
 ``known-best`` (Table II, Fig. 6)
     Each model planner scores every reachable grasp (``Planner.score`` with the model, its pose and
-    a rendered image); the best one is executed in the judge ``trials`` times per pose. Its
-    predicted quality is the top score; ``planning_time_s`` is the time to score the set.
+    a rendered image); the best one is executed in the judge ``trials`` times per pose, each time
+    with the object in that stable pose at a new random planar position and rotation (the grasp
+    moves with it). Its predicted quality is the top score; ``planning_time_s`` is the time to
+    score the set. ``T_world_camera`` of these records is the camera of the ranking image.
 ``known-random`` (Table IV, Fig. 8)
     ``trials`` grasps per pose are drawn uniformly from the reachable set (without replacement
     while the set is large enough); each is executed ONCE and every planner's score of that grasp
@@ -45,7 +47,7 @@ from evaluation.runner import (
     judge_grasp,
 )
 from suctionkit.constants import TOL
-from suctionkit.geometry import make_transform
+from suctionkit.geometry import invert_transform, make_transform
 from suctionkit.grasp import SuctionGrasps
 
 log = logging.getLogger(__name__)
@@ -144,25 +146,36 @@ def run_known_unit(backend, config: EvaluationConfig, unit: TrialUnit, emit) -> 
             error = format_error(exc)
             log.warning("planner %s failed on %s pose %d: %s", planner_name, name, pose, error)
         for t in trials:
-            grasp = quality = None
+            grasp, quality, trial_scene = None, None, scene
             if error is None and len(candidates):
                 if picks is None:  # known-best: the top-scored grasp (first of equals)
                     best = int(np.argmax(qualities))
                     grasp, quality = candidates[best], qualities[best]
+                    trial_scene, grasp = _replace_on_table(scene, grasp, t)
                 else:
                     j = t - pose * config.trials
                     grasp, quality = candidates[int(picks[j])], qualities[j]
-            emit(
-                judge_grasp(
-                    backend,
-                    scene,
-                    planner_name,
-                    t,
-                    grasp,
-                    quality,
-                    elapsed,
-                    error,
-                    outcomes,
-                    model_known,
-                )  # fmt: skip
-            )
+            record = judge_grasp(
+                backend, trial_scene, planner_name, t, grasp, quality, elapsed, error, outcomes,
+                model_known,
+            )  # fmt: skip
+            emit(record)
+
+
+def _replace_on_table(scene: TrialScene, grasp_world: SuctionGrasps, trial: int):
+    """Known-best trial ``trial``: the same stable pose at the trial's own planar position and
+    rotation, with the grasp moved along with the object.
+
+    Model-based rankings do not change under a planar move (gravity stays along the object's
+    same axis), but the judge's lift and sideways transport load the grasp differently, so the
+    repeats of a pose are real repeats even with a noise-free judge.
+    """
+    unit = scene.unit
+    T_new = sample_stable_pose(
+        scene.obj,
+        unit.index,
+        derive_rng(scene.seed, unit.object_name, trial, STREAM_POSE, STREAM_PICK),
+    )
+    T_new_old = T_new @ invert_transform(scene.T_world_object)
+    moved = TrialScene(unit, scene.seed, scene.obj, T_new, scene.T_world_camera)
+    return moved, grasp_world.transformed(T_new_old, "world")

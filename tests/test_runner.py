@@ -24,7 +24,7 @@ from evaluation.runner import (
     run_evaluation,
 )
 from suctionkit.errors import ConfigError
-from suctionkit.geometry import make_transform
+from suctionkit.geometry import invert_transform, make_transform
 from suctionkit.grasp import SuctionGrasps
 
 OBJECTS = {
@@ -257,11 +257,18 @@ def test_known_protocols_rank_and_classify(tmp_path):
     rand = [r for r in records if r["protocol"] == "known-random"]
     assert len(best) == len(rand) == 8  # 1 object x 2 poses x 4 trials
     assert sorted(r["trial"] for r in best) == list(range(8))
-    # known-best: the highest-z reachable grasp, the same in every trial of a pose.
+    # known-best: the highest-z reachable grasp, the same grasp on the object in every trial
+    # of a pose, with the object moved to a new planar position and rotation each time.
     for pose in range(2):
         rows = [r for r in best if r["trial"] // 4 == pose]
-        assert len({json.dumps(r["grasp"]) for r in rows}) == 1
-        assert len({json.dumps(r["T_world_object"]) for r in rows}) == 1
+        in_object = {
+            tuple(np.round(invert_transform(np.array(r["T_world_object"]))
+                           @ [*r["grasp"]["point"], 1.0], 9))
+            for r in rows
+        }  # fmt: skip
+        assert len(in_object) == 1
+        assert len({json.dumps(r["T_world_object"]) for r in rows}) == 4
+        assert len({round(r["grasp"]["point"][2], 9) for r in rows}) == 1  # planar moves only
         assert all(r["grasp"]["approach"][2] <= -np.cos(np.deg2rad(60)) + 1e-9 for r in rows)
         assert rows[0]["quality"] >= max(r["quality"] for r in rand if r["trial"] // 4 == pose)
     # known-random: distinct grasps, and the quality is the planner's score of that grasp.
