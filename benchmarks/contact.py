@@ -28,12 +28,15 @@ RESULTS = Path(__file__).resolve().parent / "results" / "contact.json"
 
 
 def best_time(fn, repeats):
-    times = []
+    """Best wall time and best process CPU time (all threads; less sensitive to other jobs on
+    a shared machine) of ``repeats`` calls, and the last result."""
+    times, cpus = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         out = fn()
         times.append(time.perf_counter() - t0)
-    return min(times), out
+        cpus.append(time.process_time() - c0)
+    return min(times), min(cpus), out
 
 
 def bench_object(name, obj, args):
@@ -56,11 +59,11 @@ def bench_object(name, obj, args):
     n = len(grasps)
     _ = obj.raycasting_scene  # build the BVH outside the timings
 
-    t_seal, seal = best_time(lambda: compute_seal(obj, grasps, cup, rng=rng), args.repeats)
-    t_wrench, wrench = best_time(
+    t_seal, _, seal = best_time(lambda: compute_seal(obj, grasps, cup, rng=rng), args.repeats)
+    t_wrench, _, wrench = best_time(
         lambda: compute_wrench_resistance(obj, grasps, cup, seal=seal), args.repeats
     )
-    t_robust, robust = best_time(
+    t_robust, cpu_robust, robust = best_time(
         lambda: compute_robustness(obj, grasps, cup, args.samples, np.random.default_rng(1)),
         args.repeats,
     )
@@ -71,10 +74,10 @@ def bench_object(name, obj, args):
     frames = compute_frames(app, np.random.default_rng(3).uniform(0, 2 * np.pi, len(app)))
     ray_array, _ = compute_cup_ray_array(obj, pts, app, frames, cup)
     tensor = o3d.core.Tensor.from_numpy(ray_array.reshape(-1, 6))
-    t_rays, _ = best_time(lambda: obj.raycasting_scene.cast_rays(tensor), args.repeats)
+    t_rays, _, _ = best_time(lambda: obj.raycasting_scene.cast_rays(tensor), args.repeats)
     sub = grasps[: args.qp_grasps]
     sub_seal = compute_seal(obj, sub, cup, rng=np.random.default_rng(2))
-    t_qp, qp = best_time(
+    t_qp, _, qp = best_time(
         lambda: compute_wrench_resistance(obj, sub, cup, seal=sub_seal, solver="qp"), 1
     )
     fast_sub = compute_wrench_resistance(obj, sub, cup, seal=sub_seal)
@@ -90,6 +93,7 @@ def bench_object(name, obj, args):
         "seal_grasps_per_s": n / t_seal,
         "wrench_grasps_per_s": n / t_wrench,
         "robust_grasps_per_s": n / t_robust,
+        "robust_grasps_per_cpu_s": n / cpu_robust,
         "robust_rays_per_s": n * (args.samples + 1) * rays / t_robust,
         "embree_rays_per_s": n * (args.samples + 1) * rays / t_rays,
         "robust_time_in_cast_rays": t_rays / t_robust,
@@ -133,6 +137,7 @@ def main(argv=None):
         ("seal g/s", "seal_grasps_per_s", "{:,.0f}"),
         ("wrench g/s", "wrench_grasps_per_s", "{:,.0f}"),
         (f"robust J={args.samples} g/s", "robust_grasps_per_s", "{:,.0f}"),
+        ("robust g/CPU-s", "robust_grasps_per_cpu_s", "{:,.0f}"),
         ("robust Mrays/s", "robust_rays_per_s", "{:.2f}"),
         ("Embree Mrays/s", "embree_rays_per_s", "{:.2f}"),
         ("in cast_rays", "robust_time_in_cast_rays", "{:.0%}"),
