@@ -50,6 +50,8 @@ CONTACT_RGB = (20, 20, 20)
 TABLE_CLOUD_STRIDE_PX = 4
 """Table pixels of the point cloud are drawn on a grid of this stride (object pixels all)."""
 MIN_TABLE_HALF_WIDTH_M = 0.12
+DEFAULT_ARROWS_SHOWN = 40
+"""Candidate arrows drawn at first (the best ones); the "arrows shown" slider changes it."""
 DEFAULT_PLANNER = "planarity_centroid"
 """The planner shown first when none is named (the paper's best point-cloud heuristic)."""
 
@@ -447,17 +449,18 @@ class Inspector:
                 self.gui_candidate.value = int(rank)  # fires the slider's callback
 
     def zoom_to_selected(self, distance_m: float | None = None) -> None:
-        """Point the cameras at the selected grasp from a few cup radii away (default 10 r)."""
+        """Point the cameras at the selected grasp from ``distance_m`` (default 10 cup radii),
+        from the gripper's side, along a line of sight the object does not block."""
         index = self.selected
         if index < 0:
             return
         point = self.candidates.grasps.points[index]
         approach = self.candidates.grasps.approaches[index]
-        # Look from the gripper's side, tilted so that the cone and the rim are both visible.
-        side = np.cross(approach, [0.0, 0.0, 1.0])
-        side = side if np.linalg.norm(side) > 1e-6 else np.array([1.0, -1.0, 0.0])
-        direction = -approach + 0.8 * side / np.linalg.norm(side) + [0.0, 0.0, 0.3]
-        self.frame_camera(point, distance_m or 10.0 * self.cup.radius_m, direction)
+        distance_m = distance_m or 10.0 * self.cup.radius_m
+        direction = compute_clear_view(
+            self.scene.obj, self.scene.T_world_object, point, approach, distance_m
+        )
+        self.frame_camera(point, distance_m, direction)
 
     def close(self) -> None:
         """Stop the server."""
@@ -483,9 +486,15 @@ class Inspector:
                 "planner", self._planner_names, initial_value=planner
             )
             self.gui_resample = gui.add_button("resample candidates")
+            self.gui_shown = gui.add_slider(
+                "arrows shown", min=1, max=DEFAULT_ARROWS_SHOWN, step=1,
+                initial_value=DEFAULT_ARROWS_SHOWN,
+                hint="draw this many of the best candidates (the chosen one always)",
+            )  # fmt: skip
             self.gui_plan_text = gui.add_markdown("")
             self.gui_planner.on_update(lambda _: self._locked(self._replan, False))
             self.gui_resample.on_click(lambda _: self._locked(self._replan, False))
+            self.gui_shown.on_update(lambda _: self._locked(self._draw_candidates))
         with gui.add_folder("Selected grasp"):
             self.gui_candidate = gui.add_slider(
                 "candidate rank", min=0, max=1, step=1, initial_value=0
@@ -560,8 +569,11 @@ class Inspector:
         recorded = trial.grasp if reproduce else None
         self.candidates = compute_candidates(self.scene, planner, rng, params, recorded)
         self._seal_seed = int(self._rng.integers(2**31))
-        self._draw_candidates()
         n = len(self.candidates)
+        shown = int(self.gui_shown.value)
+        self.gui_shown.max = max(n, 2)
+        self.gui_shown.value = min(max(shown, DEFAULT_ARROWS_SHOWN), max(n, 1))
+        self._draw_candidates()
         self.gui_candidate.max = max(n - 1, 1)
         self.gui_candidate.disabled = n == 0
         self._select_chosen()
@@ -601,7 +613,7 @@ class Inspector:
             "/cloud",
             s.cloud_world.astype(np.float32),
             colors=colors.astype(np.uint8),
-            point_size=0.0005,
+            point_size=0.0002,
             point_shape="circle",
             precision="float32",
         )
@@ -639,33 +651,34 @@ class Inspector:
 
     def _draw_candidates(self) -> None:
         c, scene = self.candidates, self.server.scene
+        if c is None:
+            return
         g = c.grasps
         length = self._arrow_length_m
-        arrows = drawing.compute_grasp_arrows(g.points, g.approaches, length)
-        colors = drawing.compute_quality_colors(g.qualities)
-        ok = g.valid
-        if np.any(ok):
+        shown = c.order[: int(self.gui_shown.value)]
+        shown = shown[g.valid[shown]]
+        if len(shown):
             scene.add_arrows(
                 "/candidates",
-                arrows[ok],
-                colors[ok],
-                shaft_radius=0.015 * length,
+                drawing.compute_grasp_arrows(g.points[shown], g.approaches[shown], length),
+                drawing.compute_quality_colors(g.qualities[shown]),
+                shaft_radius=0.01 * length,
                 head_radius=0.05 * length,
                 head_length=0.15 * length,
             )
         else:
             self._remove("/candidates")
         if c.chosen >= 0:
-            chosen = drawing.compute_grasp_arrows(
-                g.points[c.chosen : c.chosen + 1], g.approaches[c.chosen : c.chosen + 1], length
-            )
+            # Hovering above the cup's apex, pointing down its axis, so the springs stay visible.
+            v = g.approaches[c.chosen]
+            tip = g.points[c.chosen] - 1.3 * self.cup.height_m * v
             scene.add_arrows(
                 "/chosen",
-                chosen,
+                drawing.compute_grasp_arrows(tip[None], v[None], length),
                 CHOSEN_RGB,
-                shaft_radius=0.04 * length,
-                head_radius=0.1 * length,
-                head_length=0.25 * length,
+                shaft_radius=0.025 * length,
+                head_radius=0.07 * length,
+                head_length=0.2 * length,
             )
         else:
             self._remove("/chosen")
@@ -676,8 +689,8 @@ class Inspector:
             best = "no grasp chosen" if c.chosen < 0 else f"chosen quality {_fmt(q)}"
             text = f"`{c.planner}`: {len(c)} candidates, {best}."
         self.gui_plan_text.content = (
-            text + "\n\nArrows: quality red (0) to green (1); the thick blue one is chosen. "
-            "Click the object to select the nearest candidate."
+            text + f"\n\nArrows (best {len(shown)}): quality red (0) to green (1); the blue "
+            "one points at the chosen grasp. Click the object to select the nearest candidate."
         )
 
     def _update_seal(self) -> None:
@@ -698,7 +711,7 @@ class Inspector:
             "/selected/springs",
             springs.points[0][drawn],
             np.repeat(colors[drawn][:, None], 2, axis=1),
-            thickness=0.05 * r,
+            thickness=0.1 * r,
         )
         apex = self.seal.apex[0]
         scene.add_icosphere(
@@ -742,6 +755,64 @@ class Inspector:
             index = drawing.compute_nearest_to_ray(points, event.ray_origin, event.ray_direction)
             if index >= 0:
                 self.select(self.candidates.rank_of(index))
+
+
+def compute_clear_view(
+    obj, T_world_object, point, approach, distance_m: float, tilt_deg=(45.0, 30.0, 60.0, 15.0, 0.0)
+) -> np.ndarray:
+    """A viewing direction onto a grasp that the object does not block.
+
+    Candidate directions lean away from the approach (the gripper's side) by each of
+    ``tilt_deg`` at 12 azimuths, preferring those that look down on the scene; the first whose
+    line of sight from the grasp point is free of the mesh for ``distance_m`` is returned,
+    else the one with the longest free sight.
+
+    Parameters
+    ----------
+    obj : ObjectModel
+    T_world_object : (4, 4) float
+    point, approach : (3,) float
+        The grasp in the world frame.
+    distance_m : float
+        Camera distance that must be clear.
+    tilt_deg : sequence of float
+        Angles from ``-approach`` to try, in order of preference.
+
+    Returns
+    -------
+    (3,) float64
+        Unit direction from the grasp point towards the camera (world frame).
+    """
+    import open3d as o3d
+
+    from suctionkit.geometry import compute_frames, transform_vectors
+
+    approach = np.asarray(approach, dtype=np.float64)
+    R = compute_frames(approach[None])[0]  # columns x, y, z = approach
+    tilt = np.deg2rad(np.asarray(tilt_deg, dtype=np.float64))[:, None]
+    azimuth = np.linspace(0.0, 2.0 * np.pi, 12, endpoint=False)[None, :]
+    local = np.stack(
+        [
+            np.sin(tilt) * np.cos(azimuth),
+            np.sin(tilt) * np.sin(azimuth),
+            -np.cos(tilt) * np.ones_like(azimuth),
+        ],
+        axis=-1,
+    ).reshape(-1, 3)
+    directions = local @ R.T
+    # Within each tilt, prefer looking down on the scene (the table hides the view from below).
+    order = np.lexsort((-directions[:, 2], np.repeat(np.arange(len(tilt)), azimuth.size)))
+    directions = directions[order]
+    T_object_world = invert_transform(np.asarray(T_world_object, dtype=np.float64))
+    origin = transform_points(T_object_world, (point - 1e-3 * approach)[None])[0]
+    rays = np.concatenate(
+        [np.broadcast_to(origin, directions.shape), transform_vectors(T_object_world, directions)],
+        axis=1,
+    ).astype(np.float32)
+    t_hit = obj.raycasting_scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy()
+    clear = (t_hit >= distance_m) & (directions[:, 2] > 0.0)
+    best = int(np.argmax(clear)) if np.any(clear) else int(np.argmax(t_hit))
+    return directions[best]
 
 
 def _fmt(q) -> str:
