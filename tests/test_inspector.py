@@ -337,31 +337,55 @@ def test_cli_reports_a_bad_source_and_exits_2(capsys):
 
 
 def test_a_run_trial_reopens_with_its_own_image_candidates_and_grasp(tmp_path):
-    """From a runner-written record, the inspector rebuilds the trial's camera and noise from
-    its seed, re-runs the trial's planner with the trial's randomness, and finds the executed
-    grasp among the candidates (it would be prepended if the candidates differed)."""
+    """From runner-written records, the inspector rebuilds a trial's camera and noise from its
+    seed, re-runs the trial's planner with the trial's randomness, and finds the executed grasp
+    among the candidates (it would be prepended if the candidates differed)."""
     import json
+    from types import SimpleNamespace
 
     from suctionkit.inspector.app import Inspector
     from suctionkit.inspector.sources import load_run
     from suctionkit.mesh import create_box
 
     box = create_box((0.07, 0.05, 0.03), mass_kg=0.2, name="box_cube")
-    record, plan = make_trial_record(box)
-    (tmp_path / "trials.jsonl").write_text(json.dumps(record) + "\n")
+    records, plans = zip(*(make_trial_record(box, trial=t, success=t == 3) for t in (3, 4)))
+    (tmp_path / "trials.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
     (tmp_path / "config.json").write_text(json.dumps({"seed": 7}))
     config, trials = load_run(tmp_path)
-    assert config == {"seed": 7} and len(trials) == 1
+    assert config == {"seed": 7} and [t.trial for t in trials] == [3, 4]
 
-    inspector = Inspector(trials=trials, load_object=lambda set_name, name: box, port=0, seed=123)
+    inspector = Inspector(
+        trials=trials, first_trial=1, load_object=lambda set_name, name: box, port=0, seed=123
+    )
     try:
-        np.testing.assert_allclose(inspector.scene.T_world_camera, record["T_world_camera"])
-        c = inspector.candidates
-        assert len(c) == len(plan.candidates)  # the recorded grasp was found, not added
-        np.testing.assert_allclose(c.grasps.points[c.chosen], record["grasp"]["point"])
-        assert inspector.selected == c.chosen  # the executed grasp is inspected first
-        assert inspector.seal is not None and "lifted" in inspector.gui_trial_text.content
-        # Another planner on the same trial: fresh candidates, none recorded as chosen.
+        for position in (1, 0):  # opened at the second trial, then stepped back to the first
+            if position == 0:
+                inspector.gui_trial.value = trials[0].label
+            record, plan = records[position], plans[position]
+            np.testing.assert_allclose(inspector.scene.T_world_camera, record["T_world_camera"])
+            c = inspector.candidates
+            assert len(c) == len(plan.candidates)  # the recorded grasp was found, not added
+            np.testing.assert_allclose(c.grasps.points[c.chosen], record["grasp"]["point"])
+            assert inspector.selected == c.chosen  # the executed grasp is inspected first
+            assert f"trial {record['trial']}" in inspector.gui_trial_text.content
+        assert "`lifted`" in inspector.gui_trial_text.content
+
+        # A click on the object selects the candidate nearest the click ray.
+        target = int(c.order[5])
+        point = c.grasps.points[target]
+        inspector._on_click(
+            SimpleNamespace(ray_origin=point + [0, 0, 0.3], ray_direction=[0, 0, -1])
+        )
+        assert inspector.selected == target and inspector.rank == 5
+        assert "rank 6 of" in inspector.gui_seal_text.content
+
+        # "resample candidates" re-plans the same image with fresh randomness.
+        before = c.grasps.points.copy()
+        inspector.gui_resample.value = True  # as a click in the browser does
+        assert inspector.candidates is not c
+        assert not np.array_equal(inspector.candidates.grasps.points[: len(before)], before)
+
+        # Another planner on the same trial: fresh candidates, its own choice.
         inspector.gui_planner.value = "centroid"
         assert inspector.candidates.planner == "centroid"
         assert "`centroid`" in inspector.gui_plan_text.content
