@@ -71,8 +71,11 @@ class InspectorScene:
         ``depth``'s valid pixels deprojected to the world frame.
     cloud_on_object : (P,) bool
         Which cloud points lie on object pixels (the rest are table).
-    plan_seed : int or None
-        Seed of the planner's randomness that reproduces a recorded trial (None otherwise).
+    backend : evaluation.runner.SimulationBackend
+        The evaluation's sensor and planner services that made ``depth`` and build the
+        planners' observations, so that the inspector shows planners what a trial shows them.
+    plan_rng : numpy.random.Generator or None
+        The planner randomness that reproduces a recorded trial (None otherwise).
     """
 
     obj: object
@@ -80,6 +83,7 @@ class InspectorScene:
     depth: object
     cloud_world: np.ndarray
     cloud_on_object: np.ndarray
+    backend: object
     plan_rng: np.random.Generator | None = None
 
     @property
@@ -118,12 +122,33 @@ class CandidateSet:
         return int(np.flatnonzero(self.order == index)[0])
 
 
+def create_backend(run_config: dict | None = None):
+    """The evaluation's ``SimulationBackend`` for a run's ``config.json`` (defaults without).
+
+    A config this version cannot read is reported and replaced by the defaults.
+    """
+    from evaluation.config import EvaluationConfig
+    from evaluation.runner import SimulationBackend
+
+    if not run_config:
+        return SimulationBackend()
+    try:
+        config = EvaluationConfig.from_dict(run_config)
+    except ConfigError as exc:
+        log.warning("run config not understood (%s); using the default sensor", exc)
+        return SimulationBackend()
+    return SimulationBackend(
+        judge=tuple(sorted(config.judge.items())),
+        depth_noise=tuple(sorted(config.depth_noise.items())),
+    )
+
+
 def create_inspector_scene(
     obj,
     camera_rng: np.random.Generator,
     noise_rng: np.random.Generator,
     T_world_object: np.ndarray | None = None,
-    intrinsics: str = "primesense",
+    backend=None,
     plan_rng: np.random.Generator | None = None,
 ) -> InspectorScene:
     """Place ``obj`` on the table and render the noisy depth image a planner would see.
@@ -136,8 +161,8 @@ def create_inspector_scene(
     T_world_object : (4, 4) float, optional
         Defaults to the object's most probable stable pose with its centre of mass over the
         table centre (where the sampled cameras look).
-    intrinsics : str
-        Camera preset, a ``CameraIntrinsics`` class method name.
+    backend : evaluation.runner.SimulationBackend, optional
+        Renderer and sensor noise; defaults to the evaluation's (:func:`create_backend`).
     plan_rng : numpy.random.Generator, optional
         Kept with the scene for the first plan (reproduces a recorded trial).
 
@@ -145,13 +170,11 @@ def create_inspector_scene(
     -------
     InspectorScene
     """
-    from evaluation.runner import SimulationBackend
-
+    backend = create_backend() if backend is None else backend
     if T_world_object is None:
         T_world_object = np.array(obj.stable_poses[0], dtype=np.float64)
         T_world_object[:2, 3] -= transform_points(T_world_object, obj.center_of_mass[None])[0, :2]
     T_world_object = np.asarray(T_world_object, dtype=np.float64)
-    backend = SimulationBackend(intrinsics=intrinsics)
     depth, _ = backend.render(obj, T_world_object, camera_rng, noise_rng)
     valid = depth.valid_mask
     on_object = valid if depth.mask is None else valid & depth.mask
@@ -165,15 +188,17 @@ def create_inspector_scene(
         depth=depth,
         cloud_world=cloud[keep.reshape(-1)],
         cloud_on_object=on_object[keep],
+        backend=backend,
         plan_rng=plan_rng,
     )
 
 
-def create_trial_scene(trial: TrialRecord, obj, intrinsics: str = "primesense"):
+def create_trial_scene(trial: TrialRecord, obj, backend=None):
     """Rebuild the scene of a recorded trial from its seed (same camera, noise and planner rng).
 
-    Known-model protocols record no camera; their scene gets the camera the novel protocol would
-    have drawn for that trial, for display only.
+    ``backend`` must be the run's (:func:`create_backend` of its config) for the image to be
+    the one the planner saw. Known-model protocols record no camera; their scene gets the
+    camera the novel protocol would have drawn for that trial, for display only.
     """
     from evaluation.runner import (
         STREAM_CAMERA,
@@ -189,7 +214,7 @@ def create_trial_scene(trial: TrialRecord, obj, intrinsics: str = "primesense"):
         derive_rng(seed, name, t, STREAM_CAMERA),
         derive_rng(seed, name, t, STREAM_NOISE),
         T_world_object=trial.T_world_object,
-        intrinsics=intrinsics,
+        backend=backend,
         plan_rng=derive_rng(seed, name, t, STREAM_PLAN, compute_stable_hash(trial.planner)),
     )
     if trial.T_world_camera is not None and not np.allclose(
@@ -201,15 +226,6 @@ def create_trial_scene(trial: TrialRecord, obj, intrinsics: str = "primesense"):
             trial.index,
         )
     return scene
-
-
-def create_observation(scene: InspectorScene, planner):
-    """The planner's ``Observation``: the image, plus the model for known-model planners."""
-    from planners.base import Observation
-
-    if getattr(planner, "requires_model", False):
-        return Observation(scene.depth, object_model=scene.obj, T_world_object=scene.T_world_object)
-    return Observation(scene.depth)
 
 
 def compute_candidates(
@@ -242,7 +258,7 @@ def compute_candidates(
 
     try:
         p = planners.create(planner, **(params or {}))
-        obs = create_observation(scene, p)
+        obs = scene.backend.observation(scene.depth, scene.obj, scene.T_world_object, p)
         plan = p.plan(obs, rng=rng)
         candidates, chosen = plan.candidates, plan.grasp
         if candidates.frame != "world":
@@ -391,6 +407,7 @@ class Inspector:
         self._trial: TrialRecord | None = None
         self._load_object = load_object
         self._run_config = dict(run_config or {})
+        self._backend = create_backend(self._run_config)
         self._planner_names = names
         self._seal_seed = seed
         self.cup = cup or SuctionCup()
@@ -547,13 +564,12 @@ class Inspector:
         self.scene = None  # the planner dropdown's callback must not plan on the old scene
         if trial.planner in self._planner_names:
             self.gui_planner.value = trial.planner
-        intrinsics = self._run_config.get("intrinsics", "primesense")
-        self.scene = create_trial_scene(trial, obj, intrinsics=intrinsics)
+        self.scene = create_trial_scene(trial, obj, self._backend)
         self._draw_scene()
         self._replan(True)
 
     def _show_object(self, obj) -> None:
-        self.scene = create_inspector_scene(obj, self._rng, self._rng)
+        self.scene = create_inspector_scene(obj, self._rng, self._rng, backend=self._backend)
         self._draw_scene()
         self._replan(True)
 
