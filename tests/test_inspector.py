@@ -336,7 +336,7 @@ def test_cli_reports_a_bad_source_and_exits_2(capsys):
     assert "no such mesh file" in capsys.readouterr().err
 
 
-def test_a_run_trial_reopens_with_its_own_image_candidates_and_grasp(tmp_path):
+def test_a_run_trial_reopens_with_its_own_image_candidates_and_grasp(tmp_path, monkeypatch):
     """From runner-written records, the inspector rebuilds a trial's camera and noise from its
     seed, re-runs the trial's planner with the trial's randomness, and finds the executed grasp
     among the candidates (it would be prepended if the candidates differed)."""
@@ -389,5 +389,19 @@ def test_a_run_trial_reopens_with_its_own_image_candidates_and_grasp(tmp_path):
         inspector.gui_planner.value = "centroid"
         assert inspector.candidates.planner == "centroid"
         assert "`centroid`" in inspector.gui_plan_text.content
+
+        # A planner that raises leaves the inspector up, saying why, with nothing selected.
+        import planners
+
+        def broken(name, **params):
+            raise RuntimeError("weights missing")
+
+        monkeypatch.setattr(planners, "create", broken)
+        inspector.gui_resample.value = True
+        assert len(inspector.candidates) == 0 and inspector.selected == -1
+        assert inspector.seal is None
+        assert "failed: `RuntimeError: weights missing`" in inspector.gui_plan_text.content
+        assert inspector.gui_seal_text.content == "No candidates to inspect."
+        assert inspector.server.scene.get_handle_by_name("/selected/springs") is None
     finally:
         inspector.close()
