@@ -376,7 +376,7 @@ def _plot_curves(block: dict, kind: str, title: str, path: Path) -> None:
 
     classes, planner_names = block["classes"], block["planners"]
     fig, axes = plt.subplots(
-        1, len(classes), figsize=(4.2 * len(classes), 4.4), squeeze=False, sharey=True
+        1, len(classes), figsize=(max(4.2 * len(classes), 8.0), 4.4), squeeze=False, sharey=True
     )
     colours = plt.get_cmap("tab10")
     handles = {}
