@@ -533,6 +533,7 @@ class Inspector:
             self.gui_radius.on_update(lambda _: self._locked(self._on_radius))
         with gui.add_folder("Depth image (planner input)"):
             self.gui_depth = gui.add_image(np.zeros((48, 64, 3), np.uint8), format="jpeg")
+        self._show_boxes = {}
         with gui.add_folder("Show", expand_by_default=False):
             for label, node in (
                 ("point cloud", "/cloud"),
@@ -542,15 +543,32 @@ class Inspector:
             ):
                 box = gui.add_checkbox(label, True)
                 box.on_update(lambda e, node=node: self._set_visible(node, e.target.value))
+                self._show_boxes[node] = box
+            self.gui_opacity = gui.add_slider(
+                "mesh opacity", min=0.1, max=1.0, step=0.05, initial_value=1.0,
+                hint="see candidates inside hollow objects",
+            )  # fmt: skip
+            self.gui_opacity.on_update(lambda e: self._set_opacity(float(e.target.value)))
 
     def _locked(self, fn, *args) -> None:
         with self._lock:
             fn(*args)
 
+    def _set_opacity(self, opacity: float) -> None:
+        handle = self.server.scene.get_handle_by_name("/object")
+        if handle is not None:
+            handle.opacity = None if opacity >= 1.0 else opacity
+
     def _set_visible(self, name: str, visible: bool) -> None:
         handle = self.server.scene.get_handle_by_name(name)
         if handle is not None:
             handle.visible = bool(visible)
+
+    def _apply_visibility(self) -> None:
+        """Re-apply the "Show" checkboxes to freshly drawn nodes."""
+        for node, box in self._show_boxes.items():
+            if not box.value:
+                self._set_visible(node, False)
 
     # ---------------------------------------------------------------------------- updates
     def _show_trial(self, index: int | None) -> None:
@@ -622,7 +640,14 @@ class Inspector:
             plane_opacity=1.0,
             position=(centre[0], centre[1], -2e-4),
         )
-        mesh = scene.add_mesh_simple("/object", vertices, obj.faces, color=OBJECT_RGB)
+        opacity = float(self.gui_opacity.value)
+        mesh = scene.add_mesh_simple(
+            "/object",
+            vertices,
+            obj.faces,
+            color=OBJECT_RGB,
+            opacity=None if opacity >= 1.0 else opacity,
+        )
         mesh.on_click(self._on_click)
         colors = np.where(s.cloud_on_object[:, None], CLOUD_OBJECT_RGB, CLOUD_TABLE_RGB)
         scene.add_point_cloud(
@@ -650,6 +675,7 @@ class Inspector:
             f"{obj.mass_kg:.3f} kg, {len(obj.faces)} faces. Camera {dist:.2f} m away; "
             f"{int(s.cloud_on_object.sum())} object points (blue), table points grey."
         )
+        self._apply_visibility()
         self.frame_camera(centre, max(5.0 * radius, 0.2))
 
     def frame_camera(self, look_at, distance_m: float, direction=(0.9, -1.0, 0.9)) -> None:
@@ -698,6 +724,7 @@ class Inspector:
             )
         else:
             self._remove("/chosen")
+        self._apply_visibility()
         if c.error:
             text = f"`{c.planner}` failed: `{c.error}`"
         else:
