@@ -33,10 +33,11 @@ CACHE_ENV = "SUCTIONKIT_CACHE"
 class VhacdParams:
     """Parameters of the VHACD convex decomposition (names follow ``pybullet.vhacd``)."""
 
-    resolution: int = 50_000
-    """Voxels used to rasterise the mesh. pybullet's default is 100 000; 50 000 keeps a
-    decomposition of a typical household object to about a second with parts still finer
-    than the 15 mm cup."""
+    resolution: int = 100_000
+    """Voxels used to rasterise the mesh (pybullet's default). Parts bulge past the surface by
+    up to about half a voxel: on the bundled objects the exact mesh then rests at most ~1.3 mm
+    above the table (1.7 mm at 50 000, 0.8 mm at 400 000 for three to six times the build
+    time)."""
     concavity: float = 0.0025
     """Largest allowed concavity of a part, metres (pybullet's default)."""
     max_vertices_per_hull: int = 64
@@ -100,7 +101,8 @@ def _silence_native_stdout():
         os.close(fd)
 
 
-def _count_obj_parts(path: Path) -> int:
+def count_convex_parts(path: Path) -> int:
+    """Number of ``o`` groups (convex parts) in a decomposition OBJ."""
     with open(path) as f:
         return sum(1 for line in f if line.startswith("o "))
 
@@ -157,7 +159,7 @@ def load_convex_decomposition(
                     depth=params.depth,
                     minVolumePerCH=params.min_volume_per_hull,
                 )
-            if os.path.getsize(out_tmp) == 0 or _count_obj_parts(Path(out_tmp)) == 0:
+            if os.path.getsize(out_tmp) == 0 or count_convex_parts(Path(out_tmp)) == 0:
                 log.warning("VHACD produced no convex parts for mesh %s", path.stem)
                 return None
             os.replace(out_tmp, path)
@@ -167,7 +169,7 @@ def load_convex_decomposition(
         finally:
             if os.path.exists(out_tmp):
                 os.remove(out_tmp)
-    log.info("VHACD decomposition cached at %s (%d parts)", path, _count_obj_parts(path))
+    log.info("VHACD decomposition cached at %s (%d parts)", path, count_convex_parts(path))
     return path
 
 

@@ -18,7 +18,12 @@ from dataclasses import dataclass, field, fields, replace
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from evaluation.sim.collision import VhacdParams, is_convex, load_convex_decomposition
+from evaluation.sim.collision import (
+    VhacdParams,
+    count_convex_parts,
+    is_convex,
+    load_convex_decomposition,
+)
 from suctionkit.constants import GRAVITY_M_S2
 from suctionkit.errors import ConfigError, require
 from suctionkit.geometry import invert_transform, make_transform
@@ -247,8 +252,10 @@ class SimWorld:
                     "(concavities are filled)",
                     obj.name,
                 )
-        if path is not None:
+        if path is not None and count_convex_parts(path) > 1:
             return c.createCollisionShape(pybullet.GEOM_MESH, fileName=str(path))
+        # One part: the exact hull is tighter than VHACD's simplified one (at most
+        # ``max_vertices_per_hull`` vertices, which bulges past curved surfaces).
         hull = obj.trimesh.convex_hull
         return c.createCollisionShape(pybullet.GEOM_MESH, vertices=hull.vertices.tolist())
 
