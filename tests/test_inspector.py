@@ -370,6 +370,16 @@ def test_a_run_trial_reopens_with_its_own_image_candidates_and_grasp(tmp_path, m
             assert f"trial {record['trial']}" in inspector.gui_trial_text.content
         assert "`lifted`" in inspector.gui_trial_text.content
 
+        # The "arrows shown" slider draws the best k candidates, coloured by quality.
+        inspector.gui_shown.value = 5
+        arrows = inspector.server.scene.get_handle_by_name("/candidates")
+        best5 = c.order[:5]
+        np.testing.assert_allclose(arrows.points[:, 1], c.grasps.points[best5], atol=1e-6)
+        np.testing.assert_array_equal(
+            arrows.colors, drawing.compute_quality_colors(c.grasps.qualities[best5])
+        )
+        assert "best 5 of" in inspector.gui_plan_text.content
+
         # A click on the object selects the candidate nearest the click ray.
         target = int(c.order[5])
         point = c.grasps.points[target]

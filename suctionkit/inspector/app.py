@@ -52,6 +52,7 @@ TABLE_CLOUD_STRIDE_PX = 4
 MIN_TABLE_HALF_WIDTH_M = 0.12
 DEFAULT_ARROWS_SHOWN = 40
 """Candidate arrows drawn at first (the best ones); the "arrows shown" slider changes it."""
+MAX_ARROWS_SHOWN = 500
 DEFAULT_PLANNER = "planarity_centroid"
 """The planner shown first when none is named (the paper's best point-cloud heuristic)."""
 
@@ -306,7 +307,7 @@ def compute_selected_seal(scene: InspectorScene, grasp_world: SuctionGrasps, cup
 
     The seal is computed in the object frame, where the contact model works, with the surface
     distance check off: the cup is seated where the approach line first meets the mesh, however
-    far the (noisy) grasp point is from it; :func:`format_selected_report` reports that gap.
+    far the (noisy) grasp point is from it; the inspector's text panel reports that gap.
     ``seed`` fixes the cup's random roll, so that a changed cup radius redraws the same grasp.
     """
     from suctionkit.contact import compute_seal
@@ -429,12 +430,16 @@ class Inspector:
             "/lights/sky", sky_color=(255, 255, 255), ground_color=(120, 120, 130),
             intensity=1.2, position=(0.0, 0.0, 1.0),
         )  # fmt: skip
-        self._build_gui(planner, first_trial)
-        with self._lock:
-            if self._trials:
-                self._show_trial(first_trial)
-            else:
-                self._show_object(obj)
+        try:
+            self._build_gui(planner, first_trial)
+            with self._lock:
+                if self._trials:
+                    self._show_trial(first_trial)
+                else:
+                    self._show_object(obj)
+        except BaseException:
+            self.close()  # do not leave a half-built server listening
+            raise
         log.info("inspector serving on %s", self.url)
 
     # ---------------------------------------------------------------------------- public API
@@ -504,7 +509,7 @@ class Inspector:
             )
             self.gui_resample = gui.add_button("resample candidates")
             self.gui_shown = gui.add_slider(
-                "arrows shown", min=1, max=DEFAULT_ARROWS_SHOWN, step=1,
+                "arrows shown", min=1, max=MAX_ARROWS_SHOWN, step=1,
                 initial_value=DEFAULT_ARROWS_SHOWN,
                 hint="draw this many of the best candidates (the chosen one always)",
             )  # fmt: skip
@@ -604,9 +609,6 @@ class Inspector:
         self.candidates = compute_candidates(self.scene, planner, rng, params, recorded)
         self._seal_seed = int(self._rng.integers(2**31))
         n = len(self.candidates)
-        shown = int(self.gui_shown.value)
-        self.gui_shown.max = max(n, 2)
-        self.gui_shown.value = min(max(shown, DEFAULT_ARROWS_SHOWN), max(n, 1))
         self._draw_candidates()
         self.gui_candidate.max = max(n - 1, 1)
         self.gui_candidate.disabled = n == 0
@@ -732,8 +734,9 @@ class Inspector:
             best = "no grasp chosen" if c.chosen < 0 else f"chosen quality {_fmt(q)}"
             text = f"`{c.planner}`: {len(c)} candidates, {best}."
         self.gui_plan_text.content = (
-            text + f"\n\nArrows (best {len(shown)}): quality red (0) to green (1); the blue "
-            "one points at the chosen grasp. Click the object to select the nearest candidate."
+            f"{text}\n\nArrows (best {len(shown)} of {len(c)}): quality red (0) to green (1); "
+            "the blue one points at the chosen grasp. Click the object to select the nearest "
+            "candidate."
         )
 
     def _update_seal(self) -> None:
