@@ -4,7 +4,7 @@ Runs the novel-object protocol in one process (one core) on the first ``--object
 each bundled set, one trial each, and times every stage of every trial; then runs the same trials
 through ``evaluation.runner.run_evaluation`` (records, fsync per line) for the overall rate.
 
-    python benchmarks/evaluate.py            # centroid, planarity_centroid, spring_stretch
+    python benchmarks/evaluate.py    # centroid, planarity_centroid, robust_wrench_resistance
     python benchmarks/evaluate.py --planners centroid --objects 5
 
 Prints a table and writes ``benchmarks/results/evaluate.json``. A planner's trials/s counts its own
@@ -16,14 +16,19 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import sys
 import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
+# `python benchmarks/evaluate.py` puts benchmarks/ first on sys.path, where benchmarks/planners.py
+# would shadow the planners package.
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
 
-from evaluation.config import EvaluationConfig
-from evaluation.runner import (
+import numpy as np  # noqa: E402
+
+from evaluation.config import EvaluationConfig  # noqa: E402
+from evaluation.runner import (  # noqa: E402
     STREAM_CAMERA,
     STREAM_NOISE,
     STREAM_PLAN,
@@ -96,7 +101,9 @@ def time_stages(backend, config: EvaluationConfig) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--planners", default="centroid,planarity_centroid,spring_stretch")
+    parser.add_argument(
+        "--planners", default="centroid,planarity_centroid,robust_wrench_resistance"
+    )
     parser.add_argument("--objects", type=int, default=3, help="objects per bundled set")
     args = parser.parse_args()
     config = EvaluationConfig(
@@ -114,13 +121,13 @@ def main() -> None:
         records = run_evaluation(config, tmp, backend=backend)
         runner_s = time.perf_counter() - start
 
-    header = f"{'planner':22s} {'trials':>6s} {'settle s':>9s} {'render s':>9s} {'plan s':>8s}"
+    header = f"{'planner':26s} {'trials':>6s} {'settle s':>9s} {'render s':>9s} {'plan s':>8s}"
     header += f" {'judge s':>8s} {'trials/s/core':>14s}"
     print(header)
     print("-" * len(header))
     for r in stages["rows"]:
         print(
-            f"{r['planner']:22s} {r['trials']:6d} {r['settle_s']:9.3f} {r['render_s']:9.3f} "
+            f"{r['planner']:26s} {r['trials']:6d} {r['settle_s']:9.3f} {r['render_s']:9.3f} "
             f"{r['plan_s']:8.3f} {r['judge_s']:8.3f} {r['trials_per_s_per_core']:14.2f}"
         )
     rate = len(records) / runner_s
