@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import logging
 import time
-from functools import lru_cache
 
 import numpy as np
 
@@ -57,15 +56,17 @@ PLANAR_RANGE_M = 0.1
 
 
 def sample_stable_pose(obj, index: int, rng: np.random.Generator) -> np.ndarray:
-    """``T_world_object`` (4, 4) resting ``obj`` in stable pose ``index % K`` at a random planar
-    position in ``U([-0.1, 0.1]^2)`` and rotation about z in ``U[0, 2 pi)``."""
+    """``T_world_object`` (4, 4) resting ``obj`` in stable pose ``index % K``, turned about the
+    vertical by ``U[0, 2 pi)`` with its centre of mass over a point of ``U([-0.1, 0.1]^2)``."""
     poses = np.asarray(obj.stable_poses, dtype=np.float64)
     T_stable = poses[int(index) % len(poses)]
     x, y = rng.uniform(-PLANAR_RANGE_M, PLANAR_RANGE_M, 2)
     theta = rng.uniform(0.0, 2.0 * np.pi)
     c, s = np.cos(theta), np.sin(theta)
-    planar = make_transform(np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]), [x, y, 0.0])
-    return planar @ T_stable
+    T = make_transform(np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])) @ T_stable
+    com = np.asarray(getattr(obj, "center_of_mass", np.zeros(3)), dtype=np.float64)
+    T[:2, 3] += np.array([x, y]) - (T[:3, :3] @ com + T[:3, 3])[:2]
+    return T
 
 
 def compute_reachable(grasps_world: SuctionGrasps, max_angle_deg: float) -> np.ndarray:
@@ -79,22 +80,11 @@ def compute_reachable(grasps_world: SuctionGrasps, max_angle_deg: float) -> np.n
     )
 
 
-@lru_cache(maxsize=32)
-def _mesh_grasps_cached(backend, set_name, name, n, seed):
-    obj = backend.load_object(set_name, name)
-    return backend.sample_mesh_grasps(obj, n, derive_rng(seed, name, 0, STREAM_MESH_GRASPS))
-
-
-def _mesh_grasps(backend, config: EvaluationConfig, unit: TrialUnit) -> SuctionGrasps:
-    """The object's precomputed grasps (object frame), sampled once per object."""
-    try:
-        return _mesh_grasps_cached(
-            backend, unit.object_set, unit.object_name, config.num_mesh_grasps, config.seed
-        )
-    except TypeError:  # an unhashable backend: no caching
-        obj = backend.load_object(unit.object_set, unit.object_name)
-        rng = derive_rng(config.seed, unit.object_name, 0, STREAM_MESH_GRASPS)
-        return backend.sample_mesh_grasps(obj, config.num_mesh_grasps, rng)
+def _mesh_grasps(backend, obj, config: EvaluationConfig, unit: TrialUnit) -> SuctionGrasps:
+    """The object's precomputed grasps (object frame): the same draw for every pose and both
+    known-model protocols, since its stream depends on the object only."""
+    rng = derive_rng(config.seed, unit.object_name, 0, STREAM_MESH_GRASPS)
+    return backend.sample_mesh_grasps(obj, config.num_mesh_grasps, rng)
 
 
 def run_known_unit(backend, config: EvaluationConfig, unit: TrialUnit, emit) -> None:
@@ -103,7 +93,7 @@ def run_known_unit(backend, config: EvaluationConfig, unit: TrialUnit, emit) -> 
     scene = TrialScene(unit, seed)
     try:
         obj = backend.load_object(unit.object_set, name)
-        grasps_object = _mesh_grasps(backend, config, unit)
+        grasps_object = _mesh_grasps(backend, obj, config, unit)
         T_world_object = sample_stable_pose(obj, pose, derive_rng(seed, name, pose, STREAM_POSE))
         scene = TrialScene(unit, seed, obj, T_world_object)
         depth, T_world_camera = backend.render(

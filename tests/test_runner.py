@@ -295,6 +295,12 @@ def test_stable_pose_and_reachability_micro_scene():
     T = sample_stable_pose(obj, 3, np.random.default_rng(0))  # 3 % 2 -> pose 1
     assert T[2, 3] == pytest.approx(1.0)
     assert np.all(np.abs(T[:2, 3]) <= 0.1)
+    # Turned about the centre of mass: it lands within the planar range wherever it sits.
+    off = SimpleNamespace(stable_poses=np.eye(4)[None], center_of_mass=np.array([0.5, 0, 0]))
+    for seed in range(5):
+        T = sample_stable_pose(off, 0, np.random.default_rng(seed))
+        com = T[:3, :3] @ off.center_of_mass + T[:3, 3]
+        assert np.all(np.abs(com[:2]) <= 0.1) and com[2] == pytest.approx(0.0)
     assert np.allclose(T[:3, :3].T @ T[:3, :3], np.eye(3))
     c45 = np.cos(np.deg2rad(45))
     grasps = SuctionGrasps.from_arrays(
