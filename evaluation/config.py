@@ -25,7 +25,7 @@ DEFAULT_DEPTH_NOISE = {"gamma_enabled": False}
 DEPTH_NOISE_PRESETS = {"gp": DEFAULT_DEPTH_NOISE, "paper": {}, "none": {"gamma_enabled": False,
                        "gp_enabled": False}}  # fmt: skip
 """Named sensor models: ``gp`` (default), ``paper`` (the full training model), ``none``."""
-DEFAULT_TRIALS = 2
+DEFAULT_TRIALS = 3
 """Default trials per object (novel) or per object and stable pose (known-model protocols)."""
 
 

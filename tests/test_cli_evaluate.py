@@ -27,7 +27,7 @@ def test_defaults_cover_every_registered_planner():
     config = resolve_config(parse([]))
     assert config.protocols == ("novel",)
     assert config.object_sets == ("basic", "typical", "adversarial")
-    assert config.trials == 2 and config.seed == 0
+    assert config.trials == 3 and config.seed == 0
     assert set(config.planners) == set(planners.available())
     assert config.model_planners == ()
     assert config.depth_noise == {"gamma_enabled": False}

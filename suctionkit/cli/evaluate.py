@@ -1,8 +1,10 @@
 """``suctionkit evaluate``: run simulated grasp trials and write the paper's tables and figures.
 
 With no arguments: the bundled Basic, Typical and Adversarial object sets, every registered
-planner, the novel-object protocol, 2 trials per object (sized to finish within about ten minutes
-on two cores), a report in ``results/evaluate-<UTC time>``.
+planner, the novel-object protocol, 3 trials per object, a report in
+``results/evaluate-<UTC time>``. Measured on the project's 2-core machine: 2 trials per object
+(1008 trials with the 7 built-in planners) took 80 s in one process, so 3 take about 2 minutes
+and leave room within ten minutes for slower (learned) planners and busier machines.
 """
 
 from __future__ import annotations
@@ -108,8 +110,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="N",
         help=f"trials per object (novel) or per object and stable pose (known-model); default "
-        f"{DEFAULT_TRIALS}, which runs the three bundled sets with every planner in about ten "
-        "minutes on two cores (the paper: 5 per object)",
+        f"{DEFAULT_TRIALS}: the three bundled sets with the 7 built-in planners in about 2 "
+        "minutes on two cores, within 10 with slower learned planners (the paper: 5 per object)",
     )
     parser.add_argument(
         "--seed", type=_nonnegative_int, default=None, metavar="S", help="default 0"
