@@ -1,5 +1,9 @@
 """Screenshot the browser inspector on a bundled object, cup springs in view: docs/inspector.png.
 
+The default scene is a planner's chosen grasp that fails: the centroid planner, on the noisy
+cloud of the toy car, picks a point on the roof's edge; the cup folds over it and the springs
+beyond the 10 % limit show red.
+
 Starts an :class:`~suctionkit.inspector.app.Inspector` on a free local port, selects the
 planner's chosen grasp, points the camera at it, and photographs the page with Debian's headless
 Chromium (``/usr/bin/chromium``; nothing is downloaded)::
@@ -23,13 +27,13 @@ log = logging.getLogger("screenshot_inspector")
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--object", default="typical/toy_car", help="bundled object or mesh file")
-    parser.add_argument("--planner", default="spring_stretch")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--planner", default="centroid")
+    parser.add_argument("--seed", type=int, default=3)
     parser.add_argument("--rank", type=int, default=None, help="candidate rank (default: chosen)")
     parser.add_argument(
-        "--distance-radii", type=float, default=14.0, help="camera distance in cup radii"
+        "--distance-radii", type=float, default=13.0, help="camera distance in cup radii"
     )
-    parser.add_argument("--arrows", type=int, default=40, help="candidate arrows shown")
+    parser.add_argument("--arrows", type=int, default=10, help="candidate arrows shown")
     parser.add_argument("--width", type=int, default=1400)
     parser.add_argument("--height", type=int, default=1000)
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "inspector.png")

@@ -369,6 +369,8 @@ def test_a_run_trial_reopens_with_its_own_image_candidates_and_grasp(tmp_path, m
             assert inspector.selected == c.chosen  # the executed grasp is inspected first
             assert f"trial {record['trial']}" in inspector.gui_trial_text.content
         assert "`lifted`" in inspector.gui_trial_text.content
+        label = inspector.server.scene.get_handle_by_name("/chosen_label")
+        assert label.text == "executed: success (lifted)"
 
         # The "arrows shown" slider draws the best k candidates, coloured by quality.
         inspector.gui_shown.value = 5
@@ -393,6 +395,7 @@ def test_a_run_trial_reopens_with_its_own_image_candidates_and_grasp(tmp_path, m
         before = c.grasps.points.copy()
         inspector.gui_resample.value = True  # as a click in the browser does
         assert inspector.candidates is not c
+        assert inspector.server.scene.get_handle_by_name("/chosen_label") is None
         assert not np.array_equal(inspector.candidates.grasps.points[: len(before)], before)
 
         # Another planner on the same trial: fresh candidates, its own choice.

@@ -107,6 +107,8 @@ class CandidateSet:
     planner : str
     error : str
         Why the planner gave no candidates, if it failed.
+    recorded : bool
+        The chosen grasp is a recorded (executed) trial grasp rather than the planner's pick.
     """
 
     grasps: SuctionGrasps
@@ -114,6 +116,7 @@ class CandidateSet:
     order: np.ndarray
     planner: str = ""
     error: str = ""
+    recorded: bool = False
 
     def __len__(self) -> int:
         return len(self.grasps)
@@ -276,7 +279,7 @@ def compute_candidates(
         chosen = recorded
     grasps, index = merge_chosen(candidates, chosen)
     order = drawing.compute_quality_order(grasps.qualities)
-    return CandidateSet(grasps, index, order, planner, error)
+    return CandidateSet(grasps, index, order, planner, error, recorded is not None)
 
 
 def merge_chosen(candidates: SuctionGrasps, chosen: SuctionGrasps, atol_m: float = 1e-9):
@@ -726,6 +729,16 @@ class Inspector:
             )
         else:
             self._remove("/chosen")
+        if c.chosen >= 0 and c.recorded and self._trial is not None:
+            outcome = "success" if self._trial.success else "failure"
+            scene.add_label(
+                "/chosen_label",
+                f"executed: {outcome} ({self._trial.reason})",
+                position=tip - length * v,
+                anchor="bottom-center",
+            )
+        else:
+            self._remove("/chosen_label")
         self._apply_visibility()
         if c.error:
             text = f"`{c.planner}` failed: `{c.error}`"
