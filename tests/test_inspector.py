@@ -323,7 +323,7 @@ def test_cli_resolves_run_folders_trial_numbers_and_object_names(tmp_path):
         _start_index(trials, "c")
 
 
-def test_cli_reports_a_bad_source_and_exits_2(capsys):
+def test_cli_reports_a_bad_source_and_exits_2(capsys, tmp_path):
     import argparse
 
     from suctionkit.cli import inspect as cli
@@ -334,6 +334,15 @@ def test_cli_reports_a_bad_source_and_exits_2(capsys):
     assert "no_such_object_xyz" in capsys.readouterr().err
     assert cli.run(parser.parse_args(["missing.stl", "--port", "0"])) == 2
     assert "no such mesh file" in capsys.readouterr().err
+    assert cli.run(parser.parse_args(["--run", str(tmp_path), "--port", "0"])) == 2
+    assert "no trials.jsonl" in capsys.readouterr().err
+    (tmp_path / "trials.jsonl").write_text("")
+    assert cli.run(parser.parse_args(["--run", str(tmp_path), "--port", "0"])) == 2
+    assert "holds no trials" in capsys.readouterr().err
+    broken = tmp_path / "broken.obj"
+    broken.write_text("v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n")
+    assert cli.run(parser.parse_args([str(broken), "--port", "0"])) == 2
+    assert "broken.obj" in capsys.readouterr().err
 
 
 def test_a_run_trial_reopens_with_its_own_image_candidates_and_grasp(tmp_path, monkeypatch):

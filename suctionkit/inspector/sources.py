@@ -135,7 +135,9 @@ def load_run(run_dir: str | Path) -> tuple[dict, list[TrialRecord]]:
     Raises
     ------
     ConfigError
-        The folder has no ``trials.jsonl`` or it holds no trials.
+        The folder has no ``trials.jsonl``, it holds no trials, or ``config.json`` is not JSON.
+    evaluation.runner.RunError
+        A line of ``trials.jsonl`` other than a truncated last one is corrupt.
     """
     import json
 
@@ -149,7 +151,10 @@ def load_run(run_dir: str | Path) -> tuple[dict, list[TrialRecord]]:
     if not records:
         raise ConfigError(f"--run {str(run_dir)!r}: {TRIALS_FILE} holds no trials")
     config_path = run_dir / CONFIG_FILE
-    config = json.loads(config_path.read_text()) if config_path.is_file() else {}
+    try:
+        config = json.loads(config_path.read_text()) if config_path.is_file() else {}
+    except json.JSONDecodeError as exc:
+        raise ConfigError(f"--run {str(run_dir)!r}: {CONFIG_FILE} is not JSON ({exc})") from exc
     return config, [TrialRecord.from_dict(r, i) for i, r in enumerate(records)]
 
 
