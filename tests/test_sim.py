@@ -527,3 +527,29 @@ def test_judge_is_independent_of_the_planners_contact_model():
         ]
         bad = [m for m in names if m and m.startswith(("suctionkit.contact", "planners"))]
         assert not bad, f"{path.name} imports {bad}"
+
+
+@pytest.mark.slow
+def test_every_bundled_object_settles_and_is_judged():
+    """Each bundled object comes to rest on the table and a top-centre grasp gets a verdict.
+
+    Slow on a fresh cache: the adversarial meshes' decompositions take about 2.5 minutes once.
+    """
+    from evaluation.objectsets import load_object, load_object_set
+    from evaluation.sim import SimWorld, TrialReason
+
+    reasons = {r.value for r in TrialReason}
+    for set_name in ("basic", "typical", "adversarial"):
+        for spec in load_object_set(set_name).specs:
+            obj = load_object(spec.name)
+            T = settle_object(obj, np.random.default_rng(0))
+            z = (obj.vertices @ T[:3, :3].T + T[:3, 3])[:, 2]
+            assert -1e-3 < z.min() < 2.5e-3, spec.name
+            com = T[:3, :3] @ obj.center_of_mass + T[:3, 3]
+            with SimWorld(obj) as world:
+                world.set_object_pose(T)
+                f, _ = world.cast_rays(com[None] + [0, 0, 1.0], com[None] - [0, 0, 1.0])
+            top = 1.0 + com[2] - 2.0 * f[0] if np.isfinite(f[0]) else com[2]
+            out = run_trial(obj, T, top_down(com[0], com[1], top))
+            assert out.reason in reasons and out.reason != "no_grasp", spec.name
+            json.dumps(out.to_dict())
