@@ -13,6 +13,7 @@ import hashlib
 import json
 import logging
 import os
+import sys
 import tempfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -85,8 +86,10 @@ def compute_vhacd_key(vertices: np.ndarray, faces: np.ndarray, params: VhacdPara
 
 
 @contextlib.contextmanager
-def _silence_native_stdout():
-    """Redirect file descriptor 1 to /dev/null (VHACD prints progress from C++)."""
+def silence_native_stdout():
+    """Redirect file descriptor 1 to /dev/null while native code prints (VHACD's progress,
+    pybullet's ``argv[0]=`` on connect). Python's own buffered output is flushed first."""
+    sys.stdout.flush()
     try:
         fd = os.dup(1)
     except OSError:  # pragma: no cover - no stdout at all
@@ -148,7 +151,7 @@ def load_convex_decomposition(
         fd, out_tmp = tempfile.mkstemp(prefix=path.stem, suffix=".obj.tmp", dir=root)
         os.close(fd)
         try:
-            with _silence_native_stdout():
+            with silence_native_stdout():
                 pybullet.vhacd(
                     str(mesh_in),
                     out_tmp,

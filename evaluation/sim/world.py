@@ -23,6 +23,7 @@ from evaluation.sim.collision import (
     count_convex_parts,
     is_convex,
     load_convex_decomposition,
+    silence_native_stdout,
 )
 from suctionkit.constants import GRAVITY_M_S2
 from suctionkit.errors import ConfigError, require
@@ -191,12 +192,14 @@ class SimWorld:
     """
 
     def __init__(self, obj: ObjectModel, config: WorldConfig | None = None) -> None:
-        pybullet = require("pybullet", "sim")
+        with silence_native_stdout():  # pybullet prints its build time on first import
+            pybullet = require("pybullet", "sim")
         from pybullet_utils import bullet_client
 
         self.obj = obj
         self.config = config or WorldConfig()
-        self.client = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+        with silence_native_stdout():
+            self.client = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
         c, cfg = self.client, self.config
         c.setGravity(0.0, 0.0, -GRAVITY_M_S2)
         c.setPhysicsEngineParameter(
