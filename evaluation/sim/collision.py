@@ -86,22 +86,26 @@ def compute_vhacd_key(vertices: np.ndarray, faces: np.ndarray, params: VhacdPara
 
 
 @contextlib.contextmanager
-def silence_native_stdout():
-    """Redirect file descriptor 1 to /dev/null while native code prints (VHACD's progress,
-    pybullet's ``argv[0]=`` on connect). Python's own buffered output is flushed first."""
+def silence_native_stdout(fds: tuple[int, ...] = (1,)):
+    """Redirect file descriptors (default: stdout) to /dev/null while native code prints
+    (VHACD's progress, pybullet's ``argv[0]=`` on connect, its build time on import).
+    Python's own buffered output is flushed first."""
     sys.stdout.flush()
-    try:
-        fd = os.dup(1)
-    except OSError:  # pragma: no cover - no stdout at all
-        yield
-        return
+    sys.stderr.flush()
+    saved = []
     try:
         with open(os.devnull, "w") as devnull:
-            os.dup2(devnull.fileno(), 1)
+            for fd in fds:
+                try:
+                    saved.append((fd, os.dup(fd)))
+                except OSError:  # pragma: no cover - descriptor not open
+                    continue
+                os.dup2(devnull.fileno(), fd)
             yield
     finally:
-        os.dup2(fd, 1)
-        os.close(fd)
+        for fd, copy in saved:
+            os.dup2(copy, fd)
+            os.close(copy)
 
 
 def count_convex_parts(path: Path) -> int:
@@ -135,8 +139,10 @@ def load_convex_decomposition(
     Path or None
         ``None`` if VHACD failed (the caller falls back to the convex hull).
     """
-    import pybullet
     import trimesh
+
+    with silence_native_stdout((1, 2)):  # pybullet prints its build time on import
+        import pybullet
 
     params = params or VhacdParams()
     root = (cache_dir or compute_cache_dir()) / "vhacd"

@@ -192,7 +192,7 @@ class SimWorld:
     """
 
     def __init__(self, obj: ObjectModel, config: WorldConfig | None = None) -> None:
-        with silence_native_stdout():  # pybullet prints its build time on first import
+        with silence_native_stdout((1, 2)):  # pybullet prints its build time on import
             pybullet = require("pybullet", "sim")
         from pybullet_utils import bullet_client
 
