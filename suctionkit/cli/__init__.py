@@ -22,7 +22,10 @@ COMMANDS = {
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="suctionkit", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="suctionkit",
+        description="suctionkit: robust suction grasps from depth images (Dex-Net 3.0).",
+    )
     parser.add_argument("-v", "--verbose", action="count", default=0, help="more logging")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (module, help_text) in COMMANDS.items():
@@ -36,7 +39,12 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
     # Find the subcommand, import only its module, and let it add its arguments.
-    known, _ = parser.parse_known_args(argv)
+    # -h is held back until the subcommand's own arguments exist, so its help lists them.
+    head = [a for a in argv if a not in ("-h", "--help")]
+    known, _ = parser.parse_known_args(head)
+    if known.command is None and len(head) != len(argv):
+        parser.print_help()
+        return 0
     if known.command is None:
         parser.print_help()
         return 2
