@@ -127,7 +127,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=_positive_int,
         default=None,
         metavar="M",
-        help="known-model protocols: grasps precomputed per object (the paper: 1000); default 200",
+        help="known-model protocols: grasps precomputed per object; default 1000 (the paper's)",
     )
     parser.add_argument(
         "--depth-noise",
@@ -157,9 +157,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
 
 
-DEFAULT_MESH_GRASPS = 200
-
-
 def resolve_config(args: argparse.Namespace):
     """The ``EvaluationConfig`` of the command line (with the saved one's values on resume)."""
     from evaluation.config import DEPTH_NOISE_PRESETS, PROTOCOLS, EvaluationConfig
@@ -173,7 +170,7 @@ def resolve_config(args: argparse.Namespace):
     else:
         protocols = PROTOCOLS if args.protocol == "all" else (args.protocol,)
     planner_names, model_planners = _resolve_planners(args.planners, protocols, saved)
-    base = saved or EvaluationConfig(num_mesh_grasps=DEFAULT_MESH_GRASPS)
+    base = saved or EvaluationConfig()
     changes = {"protocols": protocols, "planners": planner_names, "model_planners": model_planners}
     for field, value in (
         ("object_sets", args.object_sets),
