@@ -334,6 +334,31 @@ def _reasons_section(results: dict) -> str:
     return "\n\n".join(parts)
 
 
+def _per_object_section(results: dict) -> str:
+    """Successes per object and planner ("k/n"), in a collapsed block per protocol."""
+    parts = ["## Per object\n"]
+    for protocol, block in results["protocols"].items():
+        names = list(dict.fromkeys(o for p in block["planners"] for o in block["by_object"][p]))
+        rows = []
+        for name in names:
+            cls = next(
+                block["by_object"][p][name]["class"]
+                for p in block["planners"]
+                if name in block["by_object"][p]
+            )
+            cells = []
+            for p in block["planners"]:
+                m = block["by_object"][p].get(name)
+                sr = None if m is None else m["success_rate"]
+                cells.append("-" if sr is None else f"{sr['successes']}/{sr['trials']}")
+            rows.append([name, cls, *cells])
+        table = _md_table(["Object", "Class", *block["planners"]], rows)
+        parts.append(
+            f"<details><summary>{protocol}: successes / trials</summary>\n\n{table}\n\n</details>"
+        )
+    return "\n\n".join(parts)
+
+
 SECTIONS = {
     "novel": _novel_section,
     "known-best": _known_best_section,
@@ -361,7 +386,7 @@ def format_report_markdown(results: dict, figures: dict[str, list[str]] | None =
         lines += ["", SECTIONS[protocol](block)]
         for name in (figures or {}).get(protocol, []):
             lines += ["", f"![{name}]({name})"]
-    lines += ["", _reasons_section(results), ""]
+    lines += ["", _reasons_section(results), "", _per_object_section(results), ""]
     return "\n".join(lines)
 
 

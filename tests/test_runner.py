@@ -356,6 +356,8 @@ def test_report_tables_figures_and_results(tmp_path):
     assert "| planarity | " in md and "(81)" in md and "(74)" in md
     assert "\u2020" not in md  # no known-model planner in the novel protocol here
     assert "Table II" in md and "Table IV" in md and "Rank Correlation" in md
+    cube = results["protocols"]["novel"]["by_object"]["planarity"]["cube"]["success_rate"]
+    assert f"| cube | basic | {cube['successes']}/4 |" in md  # per-object successes
     for protocol in ("novel", "known-best", "known-random"):
         for kind in ("success_attempt", "precision_recall"):
             png = tmp_path / f"{protocol}_{kind}.png"
