@@ -39,7 +39,7 @@ import os
 import sys
 import time
 import zlib
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -547,11 +547,28 @@ def run_unit(backend, config: EvaluationConfig, unit: TrialUnit, emit: Callable)
         run_known_unit(backend, config, unit, emit)
 
 
-def _run_unit_collect(backend, config_dict: dict, unit: TrialUnit) -> list[dict]:
-    """Process-pool entry point (top level, so spawn can import it)."""
-    records: list[dict] = []
-    run_unit(backend, EvaluationConfig.from_dict(config_dict), unit, records.append)
-    return records
+_RECORD_QUEUE = None
+"""In a pool worker: the queue that carries each finished record to the writing process."""
+
+
+def _init_worker(queue) -> None:
+    """Process-pool initializer (top level, so spawn can import it)."""
+    global _RECORD_QUEUE
+    _RECORD_QUEUE = queue
+
+
+def _run_unit_streaming(backend, config_dict: dict, unit: TrialUnit) -> int:
+    """Process-pool entry point: run one unit, sending each record as it finishes; returns how
+    many records were sent."""
+    sent = 0
+
+    def send(record: dict) -> None:
+        nonlocal sent
+        _RECORD_QUEUE.put(record)
+        sent += 1
+
+    run_unit(backend, EvaluationConfig.from_dict(config_dict), unit, send)
+    return sent
 
 
 # ----------------------------------------------------------------------------- the run
@@ -689,19 +706,43 @@ def run_evaluation(
     return records
 
 
-def _run_pool(backend, config, units: Iterable[TrialUnit], workers: int, emit) -> None:
+def _run_pool(backend, config, units: list[TrialUnit], workers: int, emit) -> None:
+    """Run units on a spawn process pool; workers stream records back through a queue, so each
+    is written as soon as its trial finishes, whichever worker ran it."""
     import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    import queue as queue_module
+    from concurrent.futures import ProcessPoolExecutor
     from concurrent.futures.process import BrokenProcessPool
 
     config_dict = config.to_dict()
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+    context = multiprocessing.get_context("spawn")
+    records = context.Queue()
+    pool = ProcessPoolExecutor(
+        max_workers=workers, mp_context=context, initializer=_init_worker, initargs=(records,)
+    )
+    received = expected = 0  # records drained; records sent by the units that returned
+
+    def drain(timeout_s: float) -> None:
+        nonlocal received
+        try:
+            record = records.get(timeout=timeout_s)
+        except queue_module.Empty:
+            return
+        received += 1
+        emit(record)
+
     try:
-        futures = [pool.submit(_run_unit_collect, backend, config_dict, u) for u in units]
-        for future in as_completed(futures):
-            for record in future.result():
-                emit(record)
+        futures = [pool.submit(_run_unit_streaming, backend, config_dict, u) for u in units]
+        pending = set(futures)
+        # A unit's records can still be in the queue's pipe after its future is done.
+        while pending or received < expected:
+            drain(0.05)
+            for future in [f for f in pending if f.done()]:
+                pending.discard(future)
+                expected += future.result()
     except BrokenProcessPool as exc:
+        for _ in range(100):  # keep what the other workers already sent
+            drain(0.01)
         raise RunError(
             "a worker process died; the finished trials are saved, resume the run to finish it"
         ) from exc
