@@ -517,8 +517,9 @@ def judge_grasp(
         )  # fmt: skip
     if grasp is None or len(grasp) == 0:
         return make_record(
-            scene, planner_name, trial, NO_GRASP_OUTCOME, None, None, planning_time_s
-        )
+            scene, planner_name, trial, NO_GRASP_OUTCOME, None, None, planning_time_s, None,
+            model_known,
+        )  # fmt: skip
     grasp = grasp[:1]
     cache_key = (trial, grasp.points.tobytes(), grasp.approaches.tobytes())
     error = None
@@ -534,7 +535,9 @@ def judge_grasp(
             outcome = {"success": False, "reason": "error", "phase": "judge"}
         if outcome_cache is not None and error is None:
             outcome_cache[cache_key] = outcome
-    return make_record(scene, planner_name, trial, outcome, grasp, quality, planning_time_s, error)
+    return make_record(
+        scene, planner_name, trial, outcome, grasp, quality, planning_time_s, error, model_known
+    )
 
 
 def run_unit(backend, config: EvaluationConfig, unit: TrialUnit, emit: Callable) -> None:

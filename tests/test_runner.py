@@ -34,12 +34,12 @@ OBJECTS = {
 
 
 class FakePlanner:
-    """Quality is a function of the image only, so equal qualities mean equal images."""
-
-    requires_model = False
+    """Quality is a function of the image only, so equal qualities mean equal images.
+    A planner named ``model*`` claims to need the object model."""
 
     def __init__(self, name):
         self.name = name
+        self.requires_model = name.startswith("model")
 
     def plan(self, obs, rng):
         if self.name == "boom":
@@ -405,3 +405,14 @@ def test_simulation_backend_sensor_noise(box):
     err = noisy.depth_m[on] - clean.depth_m[on]
     assert 0.002 < err.std() < 0.008 and abs(np.median(err)) < 0.002
     assert noisy.normals_camera is None  # true normals are not part of the observation
+
+
+def test_known_model_planners_are_marked(tmp_path):
+    from evaluation.report import write_report
+
+    config = make_config(planners=("model_steady", "steady", "picky"), object_sets=("basic",))
+    records = run_evaluation(config, tmp_path, backend=FakeBackend())
+    assert {r["planner"] for r in records if r["model_known"]} == {"model_steady"}
+    write_report(records, tmp_path, config.to_dict())
+    md = (tmp_path / "report.md").read_text()
+    assert "| model_steady \u2020 |" in md and "| steady |" in md and "\u2020 known-model" in md
