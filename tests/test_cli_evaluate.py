@@ -30,7 +30,8 @@ def test_defaults_cover_every_registered_planner():
     assert config.trials == 3 and config.seed == 0
     assert set(config.planners) == set(planners.available())
     assert config.model_planners == ()
-    assert config.depth_noise == {"gamma_enabled": False}
+    assert config.depth_noise == {"gamma_enabled": False, "gp_sigma_m": 0.002}
+    assert resolve_config(parse(["--depth-noise", "gp"])).depth_noise == {"gamma_enabled": False}
     assert resolve_config(parse(["--depth-noise", "paper"])).depth_noise == {}
     both = resolve_config(parse(["--protocol", "all"]))
     assert both.protocols == ("novel", "known-best", "known-random")

@@ -389,7 +389,7 @@ def test_error_trials_are_recorded_and_left_out_of_metrics(tmp_path):
 
 def test_simulation_backend_sensor_noise(box):
     """The real renderer behind the backend: 'none' is clean depth; the default keeps the
-    correlated noise (~5 mm) but not the Gamma scale, so the median error stays sub-millimetre."""
+    correlated noise (sigma 2 mm) but not the Gamma scale, so the median error stays small."""
     from evaluation.config import DEFAULT_DEPTH_NOISE
     from evaluation.runner import SimulationBackend
 
@@ -403,7 +403,8 @@ def test_simulation_backend_sensor_noise(box):
     on = clean.mask & (noisy.depth_m > 0)
     assert on.sum() > 100
     err = noisy.depth_m[on] - clean.depth_m[on]
-    assert 0.002 < err.std() < 0.008 and abs(np.median(err)) < 0.002
+    sigma = DEFAULT_DEPTH_NOISE["gp_sigma_m"]
+    assert 0.6 * sigma < err.std() < 1.5 * sigma and abs(np.median(err)) < 0.5 * sigma
     assert noisy.normals_camera is None  # true normals are not part of the observation
 
 

@@ -131,11 +131,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--depth-noise",
-        choices=("gp", "paper", "none"),
+        choices=("carmine", "gp", "paper", "none"),
         default=None,
-        help="sensor noise of the rendered images: gp (default) is the paper's correlated "
-        "Gaussian noise (sigma 5 mm) without its multiplicative Gamma term, which alone shifts "
-        "an object 0.6 m away by ~2 cm; paper is the full training model; none is clean depth",
+        help="sensor noise of the rendered images: carmine (default) is correlated Gaussian "
+        "noise of 2 mm, like the paper's Primesense Carmine at 0.5-0.7 m; gp is the paper's "
+        "5 mm training noise without its multiplicative Gamma term (which alone shifts an "
+        "object 0.6 m away by ~2 cm); paper is the full training model; none is clean depth",
     )
     parser.add_argument(
         "--out",
