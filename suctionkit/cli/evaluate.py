@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 import time
 from pathlib import Path
@@ -147,7 +148,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "results/evaluate-<UTC time>",
     )
     parser.add_argument(
-        "--workers", type=_positive_int, default=1, metavar="N", help="local processes (default 1)"
+        "--workers",
+        type=_positive_int,
+        default=max(1, os.cpu_count() or 1),
+        metavar="N",
+        help="local processes (default: one per CPU); the records do not depend on it",
     )
     parser.add_argument(
         "--resume",
