@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 
 import numpy as np
 
+from suctionkit.config import ConfigMixin
 from suctionkit.errors import ConfigError
 
 
 @dataclass(frozen=True)
-class SuctionCup:
+class SuctionCup(ConfigMixin):
     """A circular single-bellow suction cup, modelled as a conical spring system.
 
     Defaults are the paper's hardware (15 mm diameter cup) and model constants; see
@@ -87,20 +88,3 @@ class SuctionCup:
     def cone_rest_length_m(self) -> float:
         """Rest length of a cone spring (v_i to the apex)."""
         return float(np.hypot(self.radius_m, self.height_m))
-
-    def replace(self, **changes) -> SuctionCup:
-        """A copy with some fields changed; unknown names are an error."""
-        known = {f.name for f in fields(self)}
-        unknown = set(changes) - known
-        if unknown:
-            raise ConfigError(
-                f"SuctionCup has no field(s) {sorted(unknown)}; known: {sorted(known)}"
-            )
-        return replace(self, **changes)
-
-    def to_dict(self) -> dict:
-        return {f.name: getattr(self, f.name) for f in fields(self)}
-
-    @classmethod
-    def from_dict(cls, data: dict) -> SuctionCup:
-        return cls().replace(**data)

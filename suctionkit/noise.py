@@ -17,11 +17,12 @@ between about 0.6 and 1 sigma). Missing pixels (0 or NaN) stay missing.
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
 
+from suctionkit.config import ConfigMixin
 from suctionkit.errors import ConfigError
 from suctionkit.image import DepthImage, validate_depth
 
@@ -32,7 +33,7 @@ RESIZE_CHANNELS = 128
 
 
 @dataclass(frozen=True)
-class DepthNoise:
+class DepthNoise(ConfigMixin):
     """Parameters of the depth noise model; defaults are the paper's (Appendix V).
 
     Examples
@@ -86,22 +87,6 @@ class DepthNoise:
     @property
     def gamma_std(self) -> float:
         return float(np.sqrt(self.gamma_shape) * self.gamma_scale)
-
-    def replace(self, **changes) -> DepthNoise:
-        known = {f.name for f in fields(self)}
-        unknown = set(changes) - known
-        if unknown:
-            raise ConfigError(
-                f"DepthNoise has no field(s) {sorted(unknown)}; known: {sorted(known)}"
-            )
-        return replace(self, **changes)
-
-    def to_dict(self) -> dict:
-        return {f.name: getattr(self, f.name) for f in fields(self)}
-
-    @classmethod
-    def from_dict(cls, data: dict) -> DepthNoise:
-        return cls().replace(**data)
 
 
 def _coarse_shape(shape: tuple[int, int], factor: float) -> tuple[int, int]:

@@ -22,13 +22,14 @@ from __future__ import annotations
 
 import enum
 import logging
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
 from evaluation.sim.collision import compute_cylinder_min_z, compute_cylinder_penetration
 from evaluation.sim.tool import SuctionToolConfig, compute_seal, create_cup_pattern
 from evaluation.sim.world import SimWorld, WorldConfig, pose_to_pq, pq_to_pose
+from suctionkit.config import ConfigMixin
 from suctionkit.errors import ConfigError, GraspError
 from suctionkit.geometry import compute_frames, exp_so3, invert_transform, make_transform
 from suctionkit.grasp import SuctionGrasps
@@ -54,7 +55,7 @@ PHASES = ("plan", "approach", "seal", "lift", "transport", "hold", "done")
 
 
 @dataclass(frozen=True)
-class JudgeConfig:
+class JudgeConfig(ConfigMixin):
     """Parameters of a simulated trial (see ``docs/judge.md`` for the source of each)."""
 
     tool: SuctionToolConfig = field(default_factory=SuctionToolConfig)
@@ -123,16 +124,6 @@ class JudgeConfig:
                     "[0, 180] degrees, distances and noise >= 0, speeds and accelerations > 0, "
                     "transport_direction a 3-vector with a horizontal component)"
                 )
-
-    def replace(self, **changes) -> JudgeConfig:
-        """A copy with some fields changed; unknown names are an error."""
-        known = {f.name for f in fields(self)}
-        unknown = set(changes) - known
-        if unknown:
-            raise ConfigError(
-                f"JudgeConfig has no field(s) {sorted(unknown)}; known: {sorted(known)}"
-            )
-        return replace(self, **changes)
 
 
 @dataclass(frozen=True)

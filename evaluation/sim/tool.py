@@ -9,16 +9,17 @@ vacuum pressure, the generator's payload and the lip's friction.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from suctionkit.config import ConfigMixin
 from suctionkit.constants import GRAVITY_M_S2
 from suctionkit.errors import ConfigError
 
 
 @dataclass(frozen=True)
-class SuctionToolConfig:
+class SuctionToolConfig(ConfigMixin):
     """Geometry, compliance and holding capacity of the simulated suction tool.
 
     Defaults model the paper's hardware; ``docs/judge.md`` gives the reasoning for each value.
@@ -112,16 +113,6 @@ class SuctionToolConfig:
     def holding_force_n(self) -> float:
         """Largest pull-off force the cup resists: suction force capped by the payload."""
         return float(min(self.suction_force_n, self.payload_kg * GRAVITY_M_S2))
-
-    def replace(self, **changes) -> SuctionToolConfig:
-        """A copy with some fields changed; unknown names are an error."""
-        known = {f.name for f in fields(self)}
-        unknown = set(changes) - known
-        if unknown:
-            raise ConfigError(
-                f"SuctionToolConfig has no field(s) {sorted(unknown)}; known: {sorted(known)}"
-            )
-        return replace(self, **changes)
 
     def to_dict(self) -> dict:
         d = asdict(self)

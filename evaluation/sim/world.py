@@ -13,7 +13,7 @@ in one process (one per worker thread or trial). The object appears twice:
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -25,6 +25,7 @@ from evaluation.sim.collision import (
     load_convex_decomposition,
     silence_native_stdout,
 )
+from suctionkit.config import ConfigMixin
 from suctionkit.constants import GRAVITY_M_S2
 from suctionkit.errors import ConfigError, require
 from suctionkit.geometry import invert_transform, make_transform
@@ -39,7 +40,7 @@ PROBE_GROUP = 2
 
 
 @dataclass(frozen=True)
-class WorldConfig:
+class WorldConfig(ConfigMixin):
     """Physics and settling parameters of the simulated workspace."""
 
     time_step_s: float = 1.0 / 240.0
@@ -104,16 +105,6 @@ class WorldConfig:
                     "(0, 0.01] s, frictions and thresholds >= 0, collision 'vhacd' or "
                     "'convex_hull')"
                 )
-
-    def replace(self, **changes) -> WorldConfig:
-        """A copy with some fields changed; unknown names are an error."""
-        known = {f.name for f in fields(self)}
-        unknown = set(changes) - known
-        if unknown:
-            raise ConfigError(
-                f"WorldConfig has no field(s) {sorted(unknown)}; known: {sorted(known)}"
-            )
-        return replace(self, **changes)
 
 
 @dataclass(frozen=True, eq=False)
