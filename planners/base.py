@@ -250,6 +250,13 @@ def positive_int() -> Constraint:
     )
 
 
+def non_negative_int() -> Constraint:
+    return Constraint(
+        lambda v: isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 0,
+        "a non-negative integer",
+    )
+
+
 def positive_real() -> Constraint:
     return Constraint(lambda v: _is_real(v) and v > 0, "a positive finite number")
 
@@ -278,6 +285,13 @@ def instance_of(type_path: str, allow_none: bool = True) -> Constraint:
         return isinstance(v, getattr(importlib.import_module(module), name))
 
     return Constraint(check, ("None or " if allow_none else "") + f"a {type_path.split(':')[1]}")
+
+
+def default_cup(cup):
+    """``cup``, or ``SuctionCup()`` when it is None (the planners' ``cup`` hyperparameter)."""
+    from suctionkit.cup import SuctionCup
+
+    return SuctionCup() if cup is None else cup
 
 
 def as_generator(rng) -> np.random.Generator:

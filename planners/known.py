@@ -48,7 +48,9 @@ from planners.base import (
     Constraint,
     Observation,
     Planner,
+    default_cup,
     instance_of,
+    non_negative_int,
     one_of,
     optional,
     positive_int,
@@ -151,17 +153,12 @@ class KnownModelPlanner(Planner):
         "friction": real_in(0.0, 10.0),
         "mass_kg": optional(positive_real()),
         "num_samples": positive_int(),
-        "seed": Constraint(
-            lambda v: isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 0,
-            "a non-negative integer",
-        ),
+        "seed": non_negative_int(),
         "perturbations": instance_of("suctionkit.contact:Perturbations"),
     }
 
     def _cup(self):
-        from suctionkit.cup import SuctionCup
-
-        return SuctionCup() if self.cup is None else self.cup
+        return default_cup(self.cup)
 
     def _sample_candidates(self, obs, context, rng) -> SuctionGrasps:
         from suctionkit.contact import sample_surface_grasps
@@ -361,6 +358,24 @@ class SpringStretchPlanner(KnownModelPlanner):
         return q, {"max_stretch": stretch, "sealed": np.asarray(seal.sealed)}
 
 
+def _stretch_tiebreak(max_stretch) -> tuple[np.ndarray, np.ndarray]:
+    """The seal's spring stretch and the tiebreak that prefers the least-stretched seal.
+
+    Parameters
+    ----------
+    max_stretch : (N,) float
+        ``SealResult.max_stretch`` (``inf`` where there is no seal).
+
+    Returns
+    -------
+    stretch : (N,) float64
+    tiebreak : (N,) float64
+        ``-stretch``, ``-inf`` where the stretch is not finite.
+    """
+    stretch = np.asarray(max_stretch, dtype=np.float64)
+    return stretch, np.where(np.isfinite(stretch), -stretch, -np.inf)
+
+
 class WrenchResistancePlanner(KnownModelPlanner):
     """Known model: 1 if a seal forms and resists gravity, else 0 (paper VII-C).
 
@@ -411,8 +426,7 @@ class WrenchResistancePlanner(KnownModelPlanner):
             T_world_object=obs.T_world_object,
         )
         ok = np.asarray(seal.sealed) & np.asarray(wr.resisted)
-        stretch = np.asarray(seal.max_stretch, dtype=np.float64)
-        tiebreak = np.where(np.isfinite(stretch), -stretch, -np.inf)
+        stretch, tiebreak = _stretch_tiebreak(seal.max_stretch)
         return ok.astype(np.float64), {
             "max_stretch": stretch,
             "residual": np.asarray(wr.residual, dtype=np.float64),
@@ -465,8 +479,7 @@ class RobustWrenchResistancePlanner(KnownModelPlanner):
             perturbations=self.perturbations,
             T_world_object=obs.T_world_object,
         )
-        stretch = np.asarray(compute_seal(obj, grasps, cup).max_stretch, dtype=np.float64)
-        tiebreak = np.where(np.isfinite(stretch), -stretch, -np.inf)
+        stretch, tiebreak = _stretch_tiebreak(compute_seal(obj, grasps, cup).max_stretch)
         return np.asarray(q, dtype=np.float64), {"max_stretch": stretch, "tiebreak": tiebreak}
 
 

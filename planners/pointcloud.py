@@ -54,10 +54,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from planners.base import (
-    Constraint,
     Observation,
     Planner,
+    default_cup,
     instance_of,
+    non_negative_int,
     one_of,
     optional,
     positive_int,
@@ -343,10 +344,7 @@ class PointCloudPlanner(Planner):
     _parameter_constraints = {
         "num_candidates": positive_int(),
         "max_approach_angle_deg": real_in(0.0, 90.0),
-        "margin_px": Constraint(
-            lambda v: isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 0,
-            "a non-negative integer",
-        ),
+        "margin_px": non_negative_int(),
         "cup": instance_of("suctionkit.cup:SuctionCup"),
         "window_m": optional(positive_real()),
         "num_sectors": positive_int(),
@@ -359,9 +357,7 @@ class PointCloudPlanner(Planner):
     }
 
     def _cup(self):
-        from suctionkit.cup import SuctionCup
-
-        return SuctionCup() if self.cup is None else self.cup
+        return default_cup(self.cup)
 
     def _prepare(self, obs: Observation) -> ObjectCloud:
         return compute_object_cloud(obs)

@@ -17,7 +17,12 @@ from scipy.special import ndtr, ndtri
 
 from suctionkit.constants import GRAVITY_M_S2, TOL
 from suctionkit.contact.seal import SealCore, compute_seal_core
-from suctionkit.contact.wrench import compute_ring_limits, solve_ring_fast
+from suctionkit.contact.wrench import (
+    check_mass,
+    compute_gravity_direction,
+    compute_ring_limits,
+    solve_ring_fast,
+)
 from suctionkit.cup import SuctionCup
 from suctionkit.errors import ConfigError
 from suctionkit.geometry import exp_so3
@@ -185,11 +190,9 @@ def compute_robustness(
     rng = np.random.default_rng(0) if rng is None else rng
     if int(num_samples) != num_samples or num_samples < 1:
         raise ConfigError(f"num_samples={num_samples!r} must be an integer >= 1")
-    if not (np.isfinite(mass_kg) and mass_kg >= 0):
-        raise ConfigError(f"mass_kg={mass_kg!r} must be a finite number >= 0")
+    check_mass(mass_kg)
     n, j = len(grasps), int(num_samples)
-    R_wo = np.eye(3) if T_world_object is None else np.asarray(T_world_object, float)[:3, :3]
-    gravity = R_wo.T @ np.array([0.0, 0.0, -1.0])
+    gravity = compute_gravity_direction(T_world_object)
     chunk = max(1, ROBUST_CHUNK_ROWS // j)
     parts = [
         _robust_block(obj, grasps[s], cup, j, rng, pert, gravity, mass_kg)

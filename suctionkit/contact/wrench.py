@@ -116,12 +116,33 @@ def compute_gravity_wrench(obj, mass_kg: float = 1.0, T_world_object=None) -> np
         ``(f, tau)``: ``f = m g R_world_object^T (0, 0, -1)``, ``tau = 0``.
     """
     del obj
+    check_mass(mass_kg)
+    wrench = np.zeros(6)
+    wrench[:3] = mass_kg * GRAVITY_M_S2 * compute_gravity_direction(T_world_object)
+    return wrench
+
+
+def check_mass(mass_kg: float) -> None:
+    """Raise :class:`~suctionkit.errors.ConfigError` unless ``mass_kg`` is finite and >= 0."""
     if not (np.isfinite(mass_kg) and mass_kg >= 0):
         raise ConfigError(f"mass_kg={mass_kg!r} must be a finite number >= 0")
+
+
+def compute_gravity_direction(T_world_object=None) -> np.ndarray:
+    """The direction of gravity (world -z) in the object frame.
+
+    Parameters
+    ----------
+    T_world_object : (4, 4) float, optional
+        Pose of the object. ``None`` is the identity.
+
+    Returns
+    -------
+    direction : (3,) float64
+        ``R_world_object^T (0, 0, -1)``.
+    """
     R = np.eye(3) if T_world_object is None else np.asarray(T_world_object, float)[:3, :3]
-    wrench = np.zeros(6)
-    wrench[:3] = mass_kg * GRAVITY_M_S2 * (R.T @ np.array([0.0, 0.0, -1.0]))
-    return wrench
+    return R.T @ np.array([0.0, 0.0, -1.0])
 
 
 def compute_grasp_maps(contact_points, frames, center_of_mass) -> np.ndarray:
