@@ -33,3 +33,6 @@ GRAVITY_M_S2 = 9.81
 
 DEFAULT_DENSITY_KG_M3 = 1000.0
 """Density assumed for meshes loaded without a mass or density (water; 3D prints are ~1100)."""
+
+TARGET_MASS_KG = 1.0
+"""Mass whose weight is the default target wrench of wrench resistance (the authors' code)."""

@@ -513,3 +513,25 @@ def test_check_planner_catches_broken_planners(cls, message):
 
     with pytest.raises(AssertionError, match=message):
         check_planner(cls(), create_test_observation(known_pose=False))
+
+
+def test_wrench_planners_can_hold_the_objects_own_mass(box_obs):
+    # The box top is at z = 0.03 in the world. A grasp 2 cm from the centre of mass: the weight
+    # m g of the target mass makes a torque m g 0.02 about a tangent axis, and the elastic limit
+    # is pi r kappa s / sqrt(2) = 0.083 N m (+ the 1e-3 residual tolerance, ~0.115 N m).
+    # Gravity on 1 kg (the authors' target): 0.196 N m, over the limit -> not resisted.
+    # Gravity on 0.1 kg: 0.0196 N m, under it -> resisted.
+    off = SuctionGrasps.from_arrays([[0.02, 0.0, 0.03]], [[0, 0, -1]], frame="world")
+    light = Observation(
+        box_obs.depth,
+        object_model=box_obs.object_model.with_mass(0.1),
+        T_world_object=box_obs.T_world_object,
+    )
+    assert planners.create("wrench_resistance", mass_kg=None).score(light, off)[0] == 0.0
+    assert planners.create("wrench_resistance").score(light, off)[0] == 1.0  # "object"
+    assert planners.create("wrench_resistance", mass_kg=0.1).score(light, off)[0] == 1.0
+    rwr_1kg = planners.create("robust_wrench_resistance", mass_kg=None).score(light, off)[0]
+    rwr_own = planners.create("robust_wrench_resistance").score(light, off)[0]
+    assert rwr_1kg == 0.0 and rwr_own >= 0.5
+    with pytest.raises(ValueError, match="object"):
+        planners.create("wrench_resistance", mass_kg="heavy")

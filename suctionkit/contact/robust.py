@@ -15,7 +15,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 from scipy.special import ndtr, ndtri
 
-from suctionkit.constants import GRAVITY_M_S2, TOL
+from suctionkit.constants import GRAVITY_M_S2, TARGET_MASS_KG, TOL
 from suctionkit.contact.seal import SealCore, compute_seal_core
 from suctionkit.contact.wrench import (
     check_mass,
@@ -145,7 +145,7 @@ def compute_robustness(
     perturbations: Perturbations | None = None,
     T_world_object=None,
     *,
-    mass_kg: float = 1.0,
+    mass_kg: float = TARGET_MASS_KG,
 ) -> RobustResult:
     """Robust wrench resistance: the probability of sealing and resisting gravity.
 
@@ -288,7 +288,7 @@ def compute_robust_wrench_resistance(
     perturbations: Perturbations | None = None,
     T_world_object=None,
     *,
-    mass_kg: float = 1.0,
+    mass_kg: float = TARGET_MASS_KG,
 ) -> np.ndarray:
     """The robust wrench resistance quality ``(N,)`` in [0, 1]; see :func:`compute_robustness`."""
     return compute_robustness(

@@ -51,7 +51,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from suctionkit.constants import GRAVITY_M_S2, TOL
+from suctionkit.constants import GRAVITY_M_S2, TARGET_MASS_KG, TOL
 from suctionkit.cup import SuctionCup
 from suctionkit.errors import ConfigError, GraspError
 from suctionkit.geometry import skew
@@ -96,7 +96,7 @@ class WrenchResult:
         return len(self.valid)
 
 
-def compute_gravity_wrench(obj, mass_kg: float = 1.0, T_world_object=None) -> np.ndarray:
+def compute_gravity_wrench(obj, mass_kg: float = TARGET_MASS_KG, T_world_object=None) -> np.ndarray:
     """The wrench of gravity on a mass at the centre of mass, in the object frame.
 
     Parameters
