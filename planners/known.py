@@ -388,10 +388,13 @@ class WrenchResistancePlanner(KnownModelPlanner):
     friction : float
         Coulomb friction coefficient (the paper's mean, 0.5).
     mass_kg : float, "object" or None
-        Mass whose weight is the target wrench. ``"object"`` (default) is the known object's own
-        mass: a planner that is given the model knows it, and on the bundled Adversarial set it
-        raised this metric's random-grasp AP in simulation from 45 % (1 kg) to 87 %. None is
-        gravity on 1 kg, the authors' target for every object (the paper's setting).
+        Mass whose weight is the target wrench. None (default) is gravity on 1 kg, the authors'
+        target for every object; ``"object"`` is the known object's own mass. In simulation
+        (bundled sets, seed 0) the object's mass classifies random grasps better (Adversarial
+        random-grasp AP 87 % against 45 %) but picks worse best grasps (Basic success 46 %
+        against 86 %): the heavier target stands in for the loads a quasi-static model leaves
+        out (transport acceleration, bellow peel) and keeps the chosen grasp near the centre of
+        mass.
     """
 
     def __init__(
@@ -405,7 +408,7 @@ class WrenchResistancePlanner(KnownModelPlanner):
         visibility_tolerance_m: float = 1e-3,
         cup=None,
         friction: float = 0.5,
-        mass_kg: float | str | None = "object",
+        mass_kg: float | str | None = None,
     ):
         _common_init(self, locals())
         self.friction = friction
@@ -461,9 +464,9 @@ class RobustWrenchResistancePlanner(KnownModelPlanner):
     perturbations : suctionkit.contact.Perturbations, optional
         Perturbation standard deviations; None uses the contact model's defaults.
     mass_kg : float, "object" or None
-        As for ``wrench_resistance``: ``"object"`` (default) the known object's own mass (random-
-        grasp AP on the Adversarial set 99 % against 76 % with 1 kg), None gravity on 1 kg (the
-        authors' code and the paper's setting).
+        As for ``wrench_resistance``: None (default) is gravity on 1 kg (the authors' code),
+        ``"object"`` the known object's own mass (in simulation: Adversarial random-grasp AP
+        99 % against 76 %, but Basic best-grasp success 57 % against 86 %).
     """
 
     def __init__(
@@ -479,7 +482,7 @@ class RobustWrenchResistancePlanner(KnownModelPlanner):
         num_samples: int = 10,
         seed: int = 0,
         perturbations=None,
-        mass_kg: float | str | None = "object",
+        mass_kg: float | str | None = None,
     ):
         _common_init(self, locals())
         self.num_samples = num_samples

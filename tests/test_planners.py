@@ -527,11 +527,11 @@ def test_wrench_planners_can_hold_the_objects_own_mass(box_obs):
         object_model=box_obs.object_model.with_mass(0.1),
         T_world_object=box_obs.T_world_object,
     )
-    assert planners.create("wrench_resistance", mass_kg=None).score(light, off)[0] == 0.0
-    assert planners.create("wrench_resistance").score(light, off)[0] == 1.0  # "object"
+    assert planners.create("wrench_resistance").score(light, off)[0] == 0.0  # 1 kg
+    assert planners.create("wrench_resistance", mass_kg="object").score(light, off)[0] == 1.0
     assert planners.create("wrench_resistance", mass_kg=0.1).score(light, off)[0] == 1.0
-    rwr_1kg = planners.create("robust_wrench_resistance", mass_kg=None).score(light, off)[0]
-    rwr_own = planners.create("robust_wrench_resistance").score(light, off)[0]
+    rwr_1kg = planners.create("robust_wrench_resistance").score(light, off)[0]
+    rwr_own = planners.create("robust_wrench_resistance", mass_kg="object").score(light, off)[0]
     assert rwr_1kg == 0.0 and rwr_own >= 0.5
     with pytest.raises(ValueError, match="object"):
         planners.create("wrench_resistance", mass_kg="heavy")
