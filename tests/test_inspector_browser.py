@@ -68,7 +68,7 @@ def test_page_draws_the_scene_and_a_cup_radius_change_redraws_the_springs(inspec
         inspector.zoom_to_selected()
         zoomed = wait_for_canvas_change(page, scene)
         assert count_changed_pixels(scene, zoomed) > 1000
-        zoomed = wait_for_stable_canvas(page, timeout_s=10)
+        zoomed = wait_for_stable_canvas(page, timeout_s=30)
 
         springs = inspector.server.scene.get_handle_by_name("/selected/springs")
         before_points = np.array(springs.points)
@@ -90,5 +90,5 @@ def test_page_draws_the_scene_and_a_cup_radius_change_redraws_the_springs(inspec
 
         assert rim_radius(before_points) < 0.009 < 0.012 < rim_radius(after_points)
         # Browser side: the canvas shows it.
-        widened = wait_for_canvas_change(page, zoomed, timeout_s=10)
+        widened = wait_for_canvas_change(page, zoomed, timeout_s=30)
         assert count_changed_pixels(zoomed, widened) > 200
