@@ -128,7 +128,11 @@ def run_known_unit(backend, config: EvaluationConfig, unit: TrialUnit, emit) -> 
             obs = backend.observation(depth, obj, T_world_object, planner)
             scored = candidates if picks is None else candidates[picks]
             start = time.perf_counter()
-            qualities = planner.score(obs, scored) if len(scored) else np.zeros(0)
+            if picks is None and len(scored) and hasattr(planner, "rank"):
+                order, qualities = planner.rank(obs, scored)  # known-best: plan()'s ordering
+            else:
+                qualities = planner.score(obs, scored) if len(scored) else np.zeros(0)
+                order = np.argsort(-qualities, kind="stable")
             elapsed = time.perf_counter() - start
             if picks is not None and len(picks):
                 elapsed /= len(picks)
@@ -138,8 +142,8 @@ def run_known_unit(backend, config: EvaluationConfig, unit: TrialUnit, emit) -> 
         for t in trials:
             grasp, quality, trial_scene = None, None, scene
             if error is None and len(candidates):
-                if picks is None:  # known-best: the top-scored grasp (first of equals)
-                    best = int(np.argmax(qualities))
+                if picks is None:  # known-best: the top-ranked grasp (ties as plan() breaks them)
+                    best = int(order[0])
                     grasp, quality = candidates[best], qualities[best]
                     trial_scene, grasp = _replace_on_table(scene, grasp, t)
                 else:

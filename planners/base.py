@@ -231,6 +231,26 @@ class GraspPlan:
         return cls(grasp=e, quality=None, candidates=e, planner=planner)
 
 
+def compute_ranking(qualities: np.ndarray, tiebreak: np.ndarray | None = None) -> np.ndarray:
+    """Indices best first: by quality, then ``tiebreak`` (larger first, NaN last), then index.
+
+    Parameters
+    ----------
+    qualities : (N,) float64
+    tiebreak : (N,) float64 or None
+
+    Returns
+    -------
+    order : (N,) int64
+    """
+    q = np.asarray(qualities, dtype=np.float64)
+    if tiebreak is None:
+        return np.argsort(-q, kind="stable")
+    tb = np.nan_to_num(np.asarray(tiebreak, dtype=np.float64), nan=-np.inf)
+    # np.lexsort sorts by the last key first and is stable; negate for "largest first".
+    return np.lexsort((-tb, -q))
+
+
 @dataclass(frozen=True)
 class Constraint:
     """What a hyperparameter accepts: a predicate and its description for error messages."""
@@ -430,13 +450,7 @@ class Planner:
             return GraspPlan.empty(frame, self._label())
         qualities, details = self._checked_score(obs, context, candidates)
         candidates = candidates.with_qualities(qualities)
-        tiebreak = details.get("tiebreak")
-        if tiebreak is None:
-            best = int(np.argmax(qualities))
-        else:
-            # np.lexsort sorts by the last key first; negate for "largest first", stable.
-            tb = np.nan_to_num(np.asarray(tiebreak, dtype=np.float64), nan=-np.inf)
-            best = int(np.lexsort((-tb, -qualities))[0])
+        best = int(compute_ranking(qualities, details.get("tiebreak"))[0])
         return GraspPlan(
             grasp=candidates[best],
             quality=float(qualities[best]),
@@ -469,6 +483,38 @@ class Planner:
         if np.any(ok):
             out[ok], _ = self._checked_score(obs, self._prepare(obs), grasps[ok])
         return out
+
+    def rank(self, obs: Observation, grasps: SuctionGrasps) -> tuple[np.ndarray, np.ndarray]:
+        """Order given grasps best first, the way ``plan`` chooses among its candidates.
+
+        Parameters
+        ----------
+        obs : Observation
+        grasps : SuctionGrasps
+            In the camera, world or object frame; degenerate rows score 0 and rank last.
+
+        Returns
+        -------
+        order : (N,) int64
+            Indices into ``grasps``, best first: by quality, then by the planner's tie-break
+            (e.g. the least-stretched seal among equally resisting grasps), then by index.
+        qualities : (N,) float64
+            The same values ``score`` gives.
+        """
+        self._check_params()
+        obs = self._check_observation(obs)
+        grasps = obs.to_frame(grasps, obs.output_frame)
+        qualities = np.zeros(len(grasps))
+        tiebreak = np.full(len(grasps), -np.inf)
+        ok = grasps.valid
+        if np.any(ok):
+            q, details = self._checked_score(obs, self._prepare(obs), grasps[ok])
+            qualities[ok] = q
+            if details.get("tiebreak") is not None:
+                tiebreak[ok] = details["tiebreak"]
+            else:
+                tiebreak[ok] = 0.0
+        return compute_ranking(qualities, tiebreak), qualities
 
     def _checked_score(self, obs, context, grasps):
         q, details = self._score(obs, context, grasps)

@@ -535,3 +535,21 @@ def test_wrench_planners_can_hold_the_objects_own_mass(box_obs):
     assert rwr_1kg == 0.0 and rwr_own >= 0.5
     with pytest.raises(ValueError, match="object"):
         planners.create("wrench_resistance", mass_kg="heavy")
+
+
+def test_rank_orders_like_plan_with_its_tie_break(box_obs):
+    # Wrench resistance gives 0/1 qualities, so many candidates tie at 1; plan() breaks the tie
+    # by the smallest spring stretch, and rank() must put that same grasp first.
+    p = planners.create("wrench_resistance", num_candidates=300)
+    plan = p.plan(box_obs, rng=3)
+    order, q = p.rank(box_obs, plan.candidates)
+    np.testing.assert_array_equal(q, plan.candidates.qualities)
+    assert order[0] == plan.index
+    assert np.all(np.diff(q[order]) <= 0)  # qualities never increase along the order
+    ties = q[order] == 1.0
+    stretch = plan.details["max_stretch"][order][ties]
+    assert np.all(np.diff(stretch) >= 0)  # among the resisting ones: least stretched first
+    # A planner without a tie-break ranks by quality alone, first of equals first.
+    c = planners.create("centroid")
+    order_c, q_c = c.rank(box_obs, plan.candidates)
+    np.testing.assert_array_equal(order_c, np.argsort(-q_c, kind="stable"))
