@@ -475,14 +475,7 @@ class Planner:
         qualities : (N,) float64
             The same values ``plan`` gives these grasps as candidates.
         """
-        self._check_params()
-        obs = self._check_observation(obs)
-        grasps = obs.to_frame(grasps, obs.output_frame)
-        out = np.zeros(len(grasps))
-        ok = grasps.valid
-        if np.any(ok):
-            out[ok], _ = self._checked_score(obs, self._prepare(obs), grasps[ok])
-        return out
+        return self.rank(obs, grasps)[1]
 
     def rank(self, obs: Observation, grasps: SuctionGrasps) -> tuple[np.ndarray, np.ndarray]:
         """Order given grasps best first, the way ``plan`` chooses among its candidates.
