@@ -14,8 +14,9 @@ Writes, into a run folder:
     success-attempt-rate curves (Figs. 6, 7) and precision-recall curves (Fig. 8), one panel per
     object class, one line per planner.
 
-Trials with ``reason == "error"`` (setting up or judging the trial failed) are left out of every
-metric and listed under ``errors``.
+Every trial counts in every metric. A trial in which something raised (``planner_error``,
+``setup_error``, ``judge_error``) is a failure like a dropped object, and is also listed with its
+exception under ``errors``; ``report.md`` counts outcomes by reason per planner and class.
 """
 
 from __future__ import annotations
@@ -136,8 +137,8 @@ def compute_results(records: list[dict], config: dict | None = None) -> dict:
     out: dict = {"config": config, "protocols": {}}
     for protocol in dict.fromkeys(r["protocol"] for r in records):
         rows = [r for r in records if r["protocol"] == protocol]
-        errors = [r for r in rows if r["reason"] == "error"]
-        good = [r for r in rows if r["reason"] != "error"]
+        errors = [r for r in rows if r.get("error")]
+        good = rows  # failures of every kind count, errors included
         planners = list(dict.fromkeys(r["planner"] for r in rows))
         classes = _ordered_classes({r["class"] for r in rows})
         by_class, overall, by_object = {}, {}, {}
@@ -313,19 +314,40 @@ def _known_random_section(block: dict) -> str:
     )
 
 
+REASON_ORDER = (
+    "success",
+    "no_grasp",
+    "unreachable",
+    "collision",
+    "no_seal",
+    "not_lifted",
+    "dropped_lifting",
+    "dropped_transport",
+    "planner_error",
+    "setup_error",
+    "judge_error",
+)
+"""Columns of the outcomes table: the judge's reasons in trial order, then the errors."""
+
+
 def _reasons_section(results: dict) -> str:
     parts = ["## Outcomes by reason\n"]
     for protocol, block in results["protocols"].items():
-        reasons = sorted({k for m in block["overall"].values() for k in m["reasons"]})
+        seen = {k for p in block["planners"] for m in block["by_class"][p].values()
+                for k in m["reasons"]}  # fmt: skip
+        reasons = [k for k in REASON_ORDER if k in seen] + sorted(seen - set(REASON_ORDER))
         rows = [
-            [p, *(str(block["overall"][p]["reasons"].get(k, 0)) for k in reasons)]
+            [p, c, str(m["trials"]), *(str(m["reasons"].get(k, 0)) for k in reasons)]
             for p in block["planners"]
+            for c, m in block["by_class"][p].items()
         ]
-        parts.append(f"### {protocol}\n\n" + _md_table(["Planner", *reasons], rows))
+        parts.append(
+            f"### {protocol}\n\n" + _md_table(["Planner", "Class", "Trials", *reasons], rows)
+        )
         if block["errors"]:
             parts.append(
-                f"{len(block['errors'])} trial(s) could not be run and are left out of the "
-                "metrics: "
+                f"{len(block['errors'])} trial(s) raised an error; each counts as a failure in "
+                "every metric: "
                 + "; ".join(
                     f"{e['object']} / {e['planner']} / trial {e['trial']}: {e['error']}"
                     for e in block["errors"][:10]

@@ -27,8 +27,9 @@ T_world_camera, grasp ({"point", "approach"} in the world frame, or None), quali
 a quality), success, reason, phase, planning_time_s, model_known (the planner was given the
 object's mesh and pose), outcome (the judge's full dict), error``.
 ``reason`` is the judge's reason, or ``"no_grasp"`` (the planner returned nothing; not executed),
-``"planner_error"`` (the planner raised; a failure of that planner) or ``"error"`` (setting up or
-judging the trial raised; kept out of the metrics and listed in the report).
+``"planner_error"`` (the planner raised), ``"setup_error"`` (loading, settling or rendering the
+scene raised) or ``"judge_error"`` (the judge raised). Every one of them is a failure that counts
+in every metric (see :data:`ERROR_REASONS`); ``error`` holds the exception's text.
 """
 
 from __future__ import annotations
@@ -61,6 +62,11 @@ STREAM_SETTLE, STREAM_CAMERA, STREAM_NOISE, STREAM_PLAN, STREAM_JUDGE = 0, 1, 2,
 STREAM_MESH_GRASPS, STREAM_POSE, STREAM_PICK = 5, 6, 7
 
 KEY_FIELDS = ("protocol", "object_set", "object", "planner", "trial")
+
+ERROR_REASONS = ("planner_error", "setup_error", "judge_error")
+"""Reasons of trials in which something raised. They are failures like any other (a robot whose
+planner crashes or whose scene cannot be handled did not pick the object), counted in every
+metric and listed with their exception in the report."""
 
 
 class RunError(SuctionKitError, RuntimeError):
@@ -300,7 +306,7 @@ def emit_setup_failure(scene: TrialScene, exc: Exception, emit) -> None:
         unit.index,
         format_error(exc),
     )
-    outcome = {"success": False, "reason": "error", "phase": "setup"}
+    outcome = {"success": False, "reason": "setup_error", "phase": "setup"}
     for planner_name, trial in unit.todo:
         emit(make_record(scene, planner_name, trial, outcome, error=format_error(exc)))
 
@@ -532,7 +538,7 @@ def judge_grasp(
         except Exception as exc:
             error = format_error(exc)
             log.warning("judge failed on %s trial %d: %s", scene.unit.object_name, trial, error)
-            outcome = {"success": False, "reason": "error", "phase": "judge"}
+            outcome = {"success": False, "reason": "judge_error", "phase": "judge"}
         if outcome_cache is not None and error is None:
             outcome_cache[cache_key] = outcome
     return make_record(

@@ -105,7 +105,7 @@ def test_tiny_real_evaluation_end_to_end(capsys, tmp_path):
     assert sorted(r["planner"] for r in records) == ["centroid", "spring_stretch"]
     assert records[0]["T_world_object"] == records[1]["T_world_object"]
     assert records[0]["T_world_camera"] == records[1]["T_world_camera"]
-    assert all(r["reason"] != "error" for r in records), [r["error"] for r in records]
+    assert not any(r["error"] for r in records), [r["error"] for r in records]
     results = json.loads((out / "results.json").read_text())
     assert set(results["protocols"]["novel"]["by_class"]) == {"centroid", "spring_stretch"}
     md = (out / "report.md").read_text()

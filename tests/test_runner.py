@@ -368,8 +368,8 @@ def test_report_tables_figures_and_results(tmp_path):
     assert len(table.splitlines()) == 2 + 4  # header, rule, 2 planners x 2 classes
 
 
-def test_error_trials_are_recorded_and_left_out_of_metrics(tmp_path):
-    from evaluation.report import compute_results
+def test_error_trials_are_failures_in_every_metric(tmp_path):
+    from evaluation.report import compute_results, format_report_markdown
 
     class BrokenSettle(FakeBackend):
         def settle(self, obj, rng):
@@ -378,13 +378,35 @@ def test_error_trials_are_recorded_and_left_out_of_metrics(tmp_path):
             return super().settle(obj, rng)
 
     records = run_evaluation(make_config(), tmp_path, backend=BrokenSettle())
-    errors = [r for r in records if r["reason"] == "error"]
+    errors = [r for r in records if r["reason"] == "setup_error"]
     assert len(errors) == 6 and all(r["object"] == "mug" for r in errors)
-    assert "not watertight" in errors[0]["error"]
+    assert "not watertight" in errors[0]["error"] and not any(r["success"] for r in errors)
     results = compute_results(records, make_config().to_dict())
     novel = results["protocols"]["novel"]
-    assert "typical" not in novel["by_class"]["steady"]
-    assert novel["overall"]["steady"]["trials"] == 6 and len(novel["errors"]) == 6
+    typical = novel["by_class"]["steady"]["typical"]
+    assert typical["trials"] == 3 and typical["success_rate"]["successes"] == 0
+    assert typical["reasons"] == {"setup_error": 3}
+    assert novel["overall"]["steady"]["trials"] == 9 and len(novel["errors"]) == 6
+    md = format_report_markdown(results)
+    assert "| steady | typical | 3 |" in md and "setup_error" in md
+
+
+def test_judge_errors_are_failures_with_their_own_reason(tmp_path):
+    from evaluation.report import compute_results
+
+    class BrokenJudge(FakeBackend):
+        def execute(self, obj, T_world_object, grasp_world, rng):
+            if obj.name == "slab":
+                raise RuntimeError("pybullet lost the object")
+            return super().execute(obj, T_world_object, grasp_world, rng)
+
+    config = make_config(object_sets=("basic",))
+    records = run_evaluation(config, tmp_path, backend=BrokenJudge())
+    bad = [r for r in records if r["object"] == "slab"]
+    assert bad and all(r["reason"] == "judge_error" and r["phase"] == "judge" for r in bad)
+    assert all(r["grasp"] is not None and r["quality"] is not None for r in bad)
+    overall = compute_results(records, config.to_dict())["protocols"]["novel"]["overall"]
+    assert overall["steady"]["trials"] == 6 and overall["steady"]["reasons"]["judge_error"] == 3
 
 
 def test_simulation_backend_sensor_noise(box):

@@ -229,6 +229,14 @@ def test_through_hole_under_the_cup_breaks_the_seal():
     assert run_trial(holed, resting(holed), top_down(0.02, 0.0, 0.01), config).success
 
 
+def test_object_that_never_leaves_the_table_is_a_failure(box200):
+    """With no lift and no transport the object stays on the table: not_lifted, not success."""
+    config = JudgeConfig(lift_height_m=0.0, transport_distance_m=0.0, hold_time_s=0.1)
+    out = run_trial(box200, resting(box200), top_down(0.0, 0.0, 0.05), config=config)
+    assert not out.success and out.reason == "not_lifted" and out.phase == "lift"
+    assert out.seal_details["lift_off_step"] is None and out.seal_details["failure_step"] is None
+
+
 def test_empty_or_degenerate_grasp_is_no_grasp(box200):
     T = resting(box200)
     assert run_trial(box200, T, SuctionGrasps.empty(frame="world")).reason == "no_grasp"

@@ -12,7 +12,8 @@ A trial (paper Sec. VII-B: success = lifted and transported to the side of the w
    the tool lifts, moves sideways on a trapezoidal velocity profile and holds still. The
    constraint's reaction is read every step and compared with the cup's limits (pull-off,
    peel, shear, twist); the first violation is ``dropped_lifting`` (during lift) or
-   ``dropped_transport`` (during transport or hold).
+   ``dropped_transport`` (during transport or hold). An object that never leaves the table
+   during the whole move is ``not_lifted`` (a failure, not a success that nothing tested).
 
 The model and every parameter are documented in ``docs/judge.md``. The judge never uses the
 planners' contact model.
@@ -47,6 +48,9 @@ class TrialReason(str, enum.Enum):
     NO_SEAL = "no_seal"
     DROPPED_LIFTING = "dropped_lifting"
     DROPPED_TRANSPORT = "dropped_transport"
+    NOT_LIFTED = "not_lifted"
+    """The cup held, but the object never left the table (it is still resting on it at the end:
+    the lift did not carry its weight); a failure."""
     SUCCESS = "success"
 
 
@@ -568,13 +572,14 @@ def _execute_lift(
             steps = k + 1
             break
     c.removeConstraint(cid)
-    details = {
-        **details,
-        "failure_step": steps if reason is not TrialReason.SUCCESS else None,
-        "lift_off_step": first_free,
-    }
     if first_free is None:
         log.warning("%s never left the table during the trial", world.obj.name)
+        end_phase, reason = "lift", TrialReason.NOT_LIFTED
+    details = {
+        **details,
+        "failure_step": steps if mode else None,
+        "lift_off_step": first_free,
+    }
     trace = None
     if record_trace:
         judged = np.zeros(steps, dtype=bool)
