@@ -109,7 +109,7 @@ def main() -> None:
     config = EvaluationConfig(
         planners=tuple(args.planners.split(",")), trials=1, max_objects=args.objects
     )
-    backend = SimulationBackend(depth_noise=tuple(config.depth_noise.items()))
+    backend = SimulationBackend.from_config(config)
     # Warm-up outside the timings: imports, object loading and collision-shape caches.
     for set_name, members in list_objects(backend, config).items():
         for name, _ in members:

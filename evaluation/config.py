@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import logging
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
+from evaluation.sim.judge import JudgeConfig
+from suctionkit.config import ConfigMixin
 from suctionkit.errors import ConfigError
+from suctionkit.noise import DepthNoise
 
 log = logging.getLogger(__name__)
 
@@ -25,7 +29,7 @@ CARMINE_DEPTH_NOISE = {"gamma_enabled": False, "gp_sigma_m": 0.002}
 per-pixel standard deviation of 2 mm (structured-light sensors of this class measure about 1-3 mm
 of depth noise at this range), and no multiplicative Gamma term (see ``depth_noise`` below)."""
 DEFAULT_DEPTH_NOISE = CARMINE_DEPTH_NOISE
-"""The evaluation sensor (``--depth-noise carmine``)."""
+"""The evaluation sensor (``--depth-noise carmine``), as overrides of ``DepthNoise()``."""
 DEPTH_NOISE_PRESETS = {
     "carmine": CARMINE_DEPTH_NOISE,
     "gp": {"gamma_enabled": False},
@@ -39,9 +43,75 @@ DEFAULT_TRIALS = 3
 """Default trials per object (novel) or per object and stable pose (known-model protocols)."""
 
 
+def create_depth_noise(preset: str) -> DepthNoise:
+    """The sensor model of a named preset (:data:`DEPTH_NOISE_PRESETS`)."""
+    if preset not in DEPTH_NOISE_PRESETS:
+        raise ConfigError(
+            f"depth noise preset {preset!r} is unknown; choose from {sorted(DEPTH_NOISE_PRESETS)}"
+        )
+    return DepthNoise(**DEPTH_NOISE_PRESETS[preset])
+
+
 @dataclass(frozen=True)
-class EvaluationConfig:
+class ExecutionNoise(ConfigMixin):
+    """How the world differs from what the planner is told (``docs/judge.md``, "Execution
+    noise", gives the reasoning for each default).
+
+    Every protocol perturbs the executed grasp from the planned one (camera-to-robot
+    calibration and the arm's repeatability); the known-model protocols, and the known-model
+    planners of the novel protocol, are also given an object pose that differs from the true
+    one by a hand-alignment error (the paper's objects were aligned by hand to a rendered
+    template). Normal distributions; ``scaled(0)`` turns all of it off.
+    """
+
+    position_m: float = 0.001
+    """Standard deviation, per world axis, of the executed contact point's offset from the
+    planned one (1.7 mm RMS in 3-D: hand-eye calibration of a structured-light camera at
+    0.5-0.7 m leaves 1-2 mm; the arm's repeatability, 0.02 mm, is negligible beside it)."""
+    approach_rad: float = 0.0175
+    """Standard deviation, per axis of a rotation vector, of the executed approach's rotation
+    from the planned one (1 degree: calibration's rotation error and the tool's mounting)."""
+    alignment_position_m: float = 0.002
+    """Known-model protocols: standard deviation, per horizontal axis, of the true pose's
+    offset from the pose given to the planner (aligning an object to a template image by hand:
+    about 2 px of a Primesense at 0.6 m, 1.1 mm per px)."""
+    alignment_rotation_rad: float = 0.035
+    """Known-model protocols: standard deviation of the true pose's rotation about the vertical
+    from the given pose (2 degrees by eye)."""
+
+    def __post_init__(self) -> None:
+        self.check_ranges(
+            {
+                "position_m": 0 <= self.position_m <= 0.05,
+                "approach_rad": 0 <= self.approach_rad <= 0.5,
+                "alignment_position_m": 0 <= self.alignment_position_m <= 0.05,
+                "alignment_rotation_rad": 0 <= self.alignment_rotation_rad <= 0.5,
+            },
+            "standard deviations >= 0, at most 5 cm and 0.5 rad (lengths in metres, angles in "
+            "radians)",
+        )
+
+    def scaled(self, factor: float) -> ExecutionNoise:
+        """Every standard deviation times ``factor`` (0: no noise, 2: twice the default)."""
+        if not (np.isfinite(factor) and factor >= 0):
+            raise ConfigError(f"execution noise scale {factor!r} must be a finite number >= 0")
+        return ExecutionNoise(**{k: v * float(factor) for k, v in self.to_dict().items()})
+
+    @property
+    def enabled(self) -> bool:
+        return any(v > 0 for v in self.to_dict().values())
+
+
+NO_EXECUTION_NOISE = ExecutionNoise().scaled(0.0)
+"""The noise-free world (a config saved before execution noise existed ran without it)."""
+
+
+@dataclass(frozen=True)
+class EvaluationConfig(ConfigMixin):
     """Everything that determines the trials of a run (and so must match when it is resumed).
+
+    Built from keywords or :meth:`from_dict`; nested configurations may be given as dicts of
+    their fields and are validated when the config is built.
 
     Attributes
     ----------
@@ -62,19 +132,21 @@ class EvaluationConfig:
         Use only the first ``max_objects`` objects of each set (for quick runs).
     planner_params : dict
         ``{planner name: {keyword: value}}`` passed to ``planners.create``.
-    judge : dict
-        Overrides of the simulated judge's top-level ``JudgeConfig`` fields.
-    depth_noise : dict
-        Overrides of ``suctionkit.noise.DepthNoise`` for the evaluation's sensor. The default
-        (``carmine``) models the paper's physical sensor rather than its training augmentation:
-        correlated Gaussian noise of 2 mm (the paper's 5 mm was chosen by grid search as a
-        training-data model; under it a flat face measures 3-5 mm RMS from its approach plane
-        and the image planners' normals are off by 15-30 degrees, more than the cup tolerates),
-        and no multiplicative Gamma term: one draw of it scales the whole image by about +-3 %
-        (1 sigma), i.e. shifts an object 0.6 m away by about 2 cm, a depth-calibration error
-        that a real cell removes by registering the table, and that would make every planner
-        miss the surface by more than the cup's radius. ``{}`` is the paper's full training
-        model.
+    judge : JudgeConfig
+        The simulated judge. Its own execution-noise fields must stay 0: the run's execution
+        noise is ``execution_noise``, which the judge is given when the run starts.
+    depth_noise : DepthNoise
+        The evaluation's sensor. The default (``carmine``) models the paper's physical sensor
+        rather than its training augmentation: correlated Gaussian noise of 2 mm (the paper's
+        5 mm was chosen by grid search as a training-data model; under it a flat face measures
+        3-5 mm RMS from its approach plane and the image planners' normals are off by 15-30
+        degrees, more than the cup tolerates), and no multiplicative Gamma term: one draw of it
+        scales the whole image by about +-3 % (1 sigma), i.e. shifts an object 0.6 m away by
+        about 2 cm, a depth-calibration error that a real cell removes by registering the
+        table, and that would make every planner miss the surface by more than the cup's
+        radius. ``DepthNoise()`` is the paper's full training model.
+    execution_noise : ExecutionNoise
+        How the executed grasp and the true pose differ from the plan and the given pose.
     num_mesh_grasps : int
         Known-model protocols: grasps sampled once per object on the mesh (the paper: 1000).
     num_stable_poses : int
@@ -95,8 +167,9 @@ class EvaluationConfig:
     seed: int = 0
     max_objects: int | None = None
     planner_params: dict = field(default_factory=dict)
-    judge: dict = field(default_factory=dict)
-    depth_noise: dict = field(default_factory=lambda: dict(DEFAULT_DEPTH_NOISE))
+    judge: JudgeConfig = field(default_factory=JudgeConfig)
+    depth_noise: DepthNoise = field(default_factory=lambda: DepthNoise(**DEFAULT_DEPTH_NOISE))
+    execution_noise: ExecutionNoise = field(default_factory=ExecutionNoise)
     num_mesh_grasps: int = 1000
     num_stable_poses: int = 3
     reachable_angle_deg: float = 60.0
@@ -110,51 +183,66 @@ class EvaluationConfig:
                     f"EvaluationConfig.{name} must be a sequence of names, got {value!r}"
                 )
             object.__setattr__(self, name, tuple(value))
+        for name, cls in (
+            ("judge", JudgeConfig),
+            ("depth_noise", DepthNoise),
+            ("execution_noise", ExecutionNoise),
+        ):
+            value = getattr(self, name)
+            if isinstance(value, dict):
+                object.__setattr__(self, name, cls.from_dict(value))
+            elif not isinstance(value, cls):
+                raise ConfigError(
+                    f"EvaluationConfig.{name} must be a {cls.__name__} (or a dict of its "
+                    f"fields), got {type(value).__name__}"
+                )
         unknown = sorted(set(self.protocols) - set(PROTOCOLS))
         if unknown or not self.protocols:
             raise ConfigError(
                 f"EvaluationConfig.protocols={list(self.protocols)!r}: unknown {unknown}; "
                 f"choose from {list(PROTOCOLS)}"
             )
-        for name, low in (("trials", 1), ("num_mesh_grasps", 1), ("num_stable_poses", 1)):
-            value = getattr(self, name)
-            if not isinstance(value, int) or value < low:
-                raise ConfigError(f"EvaluationConfig.{name}={value!r} must be an integer >= {low}")
-        if self.max_objects is not None and (
-            not isinstance(self.max_objects, int) or self.max_objects < 1
-        ):
+
+        def count(value, low):
+            return isinstance(value, int) and not isinstance(value, bool) and value >= low
+
+        self.check_ranges(
+            {
+                "trials": count(self.trials, 1),
+                "num_mesh_grasps": count(self.num_mesh_grasps, 1),
+                "num_stable_poses": count(self.num_stable_poses, 1),
+                "max_objects": self.max_objects is None or count(self.max_objects, 1),
+                "seed": count(self.seed, 0),
+                "reachable_angle_deg": 0 < self.reachable_angle_deg <= 90,
+                "accuracy_threshold": 0 <= self.accuracy_threshold <= 1,
+            },
+            "trials, num_mesh_grasps, num_stable_poses and max_objects integers >= 1 (or "
+            "max_objects None), seed an integer >= 0, reachable_angle_deg in (0, 90], "
+            "accuracy_threshold in [0, 1]",
+        )
+        if self.judge.position_noise_m or self.judge.approach_noise_rad:
             raise ConfigError(
-                f"EvaluationConfig.max_objects={self.max_objects!r} must be None or an integer >= 1"
-            )
-        if not isinstance(self.seed, int) or self.seed < 0:
-            raise ConfigError(f"EvaluationConfig.seed={self.seed!r} must be an integer >= 0")
-        if not 0 < self.reachable_angle_deg <= 90:
-            raise ConfigError(
-                f"EvaluationConfig.reachable_angle_deg={self.reachable_angle_deg!r} "
-                "must be in (0, 90]"
-            )
-        if not 0 <= self.accuracy_threshold <= 1:
-            raise ConfigError(
-                f"EvaluationConfig.accuracy_threshold={self.accuracy_threshold!r} must be in [0, 1]"
+                "EvaluationConfig.judge sets position_noise_m="
+                f"{self.judge.position_noise_m!r} / approach_noise_rad="
+                f"{self.judge.approach_noise_rad!r}; set a run's execution noise through "
+                "execution_noise (position_m, approach_rad) instead"
             )
 
-    def to_dict(self) -> dict:
-        """JSON-ready dict (tuples become lists)."""
-        d = dataclasses.asdict(self)
-        for name in ("protocols", "object_sets", "planners", "model_planners"):
-            d[name] = list(d[name])
-        return d
+    @property
+    def executing_judge(self) -> JudgeConfig:
+        """The judge with this run's execution noise on the executed grasp."""
+        return self.judge.replace(
+            position_noise_m=self.execution_noise.position_m,
+            approach_noise_rad=self.execution_noise.approach_rad,
+        )
 
     @classmethod
     def from_dict(cls, data: dict) -> EvaluationConfig:
-        """Inverse of :meth:`to_dict`; an unknown key is an error."""
-        known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ConfigError(
-                f"evaluation config has unknown keys {unknown}; known keys are {sorted(known)}"
-            )
-        return cls(**data)
+        """Inverse of :meth:`to_dict`; an unknown key is an error. A dict without
+        ``execution_noise`` (saved before it existed) reads as a run without it."""
+        data = dict(data)
+        data.setdefault("execution_noise", NO_EXECUTION_NOISE.to_dict())
+        return super().from_dict(data)
 
     def differing_keys(self, other: EvaluationConfig) -> list[str]:
         """Names of the fields whose values differ from ``other``'s (JSON-normalised)."""

@@ -33,6 +33,7 @@ import numpy as np
 
 from evaluation.config import EvaluationConfig
 from evaluation.runner import (
+    STREAM_ALIGN,
     STREAM_CAMERA,
     STREAM_MESH_GRASPS,
     STREAM_NOISE,
@@ -44,9 +45,10 @@ from evaluation.runner import (
     emit_setup_failure,
     format_error,
     judge_grasp,
+    sample_alignment_error,
 )
 from suctionkit.constants import TOL
-from suctionkit.geometry import invert_transform, make_transform
+from suctionkit.geometry import make_transform
 from suctionkit.grasp import SuctionGrasps
 
 log = logging.getLogger(__name__)
@@ -88,23 +90,33 @@ def _mesh_grasps(backend, obj, config: EvaluationConfig, unit: TrialUnit) -> Suc
 
 
 def run_known_unit(backend, config: EvaluationConfig, unit: TrialUnit, emit) -> None:
-    """Run the missing trials of one (object, stable pose) of a known-model protocol."""
+    """Run the missing trials of one (object, stable pose) of a known-model protocol.
+
+    The planners are given the pose of a hand alignment (the true pose plus
+    ``sample_alignment_error``); the reachable set, the ranking and the executed grasps follow
+    that given pose, while the judge acts on the true one.
+    """
     seed, name, pose = config.seed, unit.object_name, unit.index
+    noise = config.execution_noise
     scene = TrialScene(unit, seed)
     try:
         obj = backend.load_object(unit.object_set, name)
         grasps_object = _mesh_grasps(backend, obj, config, unit)
         T_world_object = sample_stable_pose(obj, pose, derive_rng(seed, name, pose, STREAM_POSE))
-        scene = TrialScene(unit, seed, obj, T_world_object)
+        T_given = sample_alignment_error(
+            obj, T_world_object, noise, derive_rng(seed, name, pose, STREAM_POSE, STREAM_ALIGN)
+        )
+        scene = TrialScene(unit, seed, obj, T_world_object, None, T_given)
         depth, T_world_camera = backend.render(
             obj,
             T_world_object,
             derive_rng(seed, name, pose, STREAM_POSE, STREAM_CAMERA),
             derive_rng(seed, name, pose, STREAM_POSE, STREAM_NOISE),
         )
-        scene = TrialScene(unit, seed, obj, T_world_object, T_world_camera)
-        world = grasps_object.transformed(T_world_object, "world")
-        candidates = world[compute_reachable(world, config.reachable_angle_deg)]
+        scene = TrialScene(unit, seed, obj, T_world_object, T_world_camera, T_given)
+        world = grasps_object.transformed(T_given, "world")
+        reachable = np.flatnonzero(compute_reachable(world, config.reachable_angle_deg))
+        candidates = world[reachable]
     except Exception as exc:
         emit_setup_failure(scene, exc, emit)
         return
@@ -125,7 +137,7 @@ def run_known_unit(backend, config: EvaluationConfig, unit: TrialUnit, emit) -> 
                 planner_name, config.planner_params.get(planner_name, {})
             )
             model_known = bool(getattr(planner, "requires_model", False))
-            obs = backend.observation(depth, obj, T_world_object, planner)
+            obs = backend.observation(depth, obj, T_given, planner)
             scored = candidates if picks is None else candidates[picks]
             start = time.perf_counter()
             if picks is None and len(scored) and hasattr(planner, "rank"):
@@ -144,8 +156,11 @@ def run_known_unit(backend, config: EvaluationConfig, unit: TrialUnit, emit) -> 
             if error is None and len(candidates):
                 if picks is None:  # known-best: the top-ranked grasp (ties as plan() breaks them)
                     best = int(order[0])
-                    grasp, quality = candidates[best], qualities[best]
-                    trial_scene, grasp = _replace_on_table(scene, grasp, t)
+                    quality = qualities[best]
+                    trial_scene = _replace_on_table(scene, t, noise)
+                    grasp = grasps_object[reachable[best : best + 1]].transformed(
+                        trial_scene.T_world_object_given, "world"
+                    )
                 else:
                     j = t - pose * config.trials
                     grasp, quality = candidates[int(picks[j])], qualities[j]
@@ -156,20 +171,18 @@ def run_known_unit(backend, config: EvaluationConfig, unit: TrialUnit, emit) -> 
             emit(record)
 
 
-def _replace_on_table(scene: TrialScene, grasp_world: SuctionGrasps, trial: int):
+def _replace_on_table(scene: TrialScene, trial: int, noise) -> TrialScene:
     """Known-best trial ``trial``: the same stable pose at the trial's own planar position and
-    rotation, with the grasp moved along with the object.
+    rotation, aligned by hand again (a new alignment error); the chosen grasp is executed where
+    the new given pose puts it.
 
     Model-based rankings do not change under a planar move (gravity stays along the object's
-    same axis), but the judge's lift and sideways transport load the grasp differently, so the
-    repeats of a pose are real repeats even with a noise-free judge.
+    same axis), but the judge's lift and sideways transport load the grasp differently and the
+    alignment and execution errors are drawn anew, so the repeats of a pose are real repeats.
     """
     unit = scene.unit
-    T_new = sample_stable_pose(
-        scene.obj,
-        unit.index,
-        derive_rng(scene.seed, unit.object_name, trial, STREAM_POSE, STREAM_PICK),
-    )
-    T_new_old = T_new @ invert_transform(scene.T_world_object)
-    moved = TrialScene(unit, scene.seed, scene.obj, T_new, scene.T_world_camera)
-    return moved, grasp_world.transformed(T_new_old, "world")
+    rng = derive_rng(scene.seed, unit.object_name, trial, STREAM_POSE, STREAM_PICK)
+    T_new = sample_stable_pose(scene.obj, unit.index, rng)
+    align_rng = derive_rng(scene.seed, unit.object_name, trial, STREAM_POSE, STREAM_ALIGN)
+    T_given = sample_alignment_error(scene.obj, T_new, noise, align_rng)
+    return TrialScene(unit, scene.seed, scene.obj, T_new, scene.T_world_camera, T_given)

@@ -23,9 +23,12 @@ Protocols (see :data:`evaluation.config.PROTOCOLS`):
     see :mod:`evaluation.protocols` (paper Tables II and IV, Figs. 6 and 8).
 
 Record fields: ``protocol, object_set, object, class, planner, trial, seed, T_world_object,
-T_world_camera, grasp ({"point", "approach"} in the world frame, or None), quality (None without
-a quality), success, reason, phase, planning_time_s, model_known (the planner was given the
-object's mesh and pose), outcome (the judge's full dict), error``.
+T_world_camera, T_world_object_given`` (the pose a known-model planner was given: the true pose
+plus a hand-alignment error; None for image-only planners), ``grasp`` (the planned grasp,
+``{"point", "approach"}`` in the world frame, or None; the judge executes it with execution
+noise and records what it executed in ``outcome["seal_details"]``), ``quality`` (None without a
+quality), ``success, reason, phase, planning_time_s, model_known`` (the planner was given the
+object's mesh and pose), ``outcome`` (the judge's full dict), ``error``.
 ``reason`` is the judge's reason, or ``"no_grasp"`` (the planner returned nothing; not executed),
 ``"planner_error"`` (the planner raised), ``"setup_error"`` (loading, settling or rendering the
 scene raised) or ``"judge_error"`` (the judge raised). Every one of them is a failure that counts
@@ -41,15 +44,17 @@ import sys
 import time
 import zlib
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
-from evaluation.config import DEFAULT_DEPTH_NOISE, EvaluationConfig
+from evaluation.config import EvaluationConfig, ExecutionNoise
+from evaluation.sim.judge import JudgeConfig
 from suctionkit.errors import ConfigError, SuctionKitError
 from suctionkit.grasp import SuctionGrasps
+from suctionkit.noise import DepthNoise
 
 log = logging.getLogger(__name__)
 
@@ -59,7 +64,7 @@ TRIALS_FILE = "trials.jsonl"
 # Random streams of one (object, trial): independent, so that a change in how much randomness one
 # step consumes never shifts another step.
 STREAM_SETTLE, STREAM_CAMERA, STREAM_NOISE, STREAM_PLAN, STREAM_JUDGE = 0, 1, 2, 3, 4
-STREAM_MESH_GRASPS, STREAM_POSE, STREAM_PICK = 5, 6, 7
+STREAM_MESH_GRASPS, STREAM_POSE, STREAM_PICK, STREAM_ALIGN = 5, 6, 7, 8
 
 KEY_FIELDS = ("protocol", "object_set", "object", "planner", "trial")
 
@@ -98,6 +103,28 @@ def derive_rng(seed: int, object_name: str, trial: int, *stream: int) -> np.rand
     """
     key = (compute_stable_hash(object_name), int(trial), *(int(s) for s in stream))
     return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=key))
+
+
+def sample_alignment_error(
+    obj, T_world_object: np.ndarray, noise: ExecutionNoise, rng: np.random.Generator
+) -> np.ndarray:
+    """The pose a known-model planner is given for an object truly at ``T_world_object``.
+
+    A hand alignment to a template leaves the object in its stable pose on the table, off by a
+    planar offset of ``N(0, alignment_position_m)`` per horizontal axis and a turn about the
+    vertical through the centre of mass of ``N(0, alignment_rotation_rad)``. Returns the
+    given ``T_world_object`` (4, 4); with no alignment noise, a copy of the true one.
+    """
+    T = np.array(T_world_object, dtype=np.float64)
+    dx, dy = rng.normal(0.0, noise.alignment_position_m, 2)
+    theta = rng.normal(0.0, noise.alignment_rotation_rad)
+    com = T[:3, :3] @ np.asarray(getattr(obj, "center_of_mass", np.zeros(3)), float) + T[:3, 3]
+    c, s = np.cos(theta), np.sin(theta)
+    R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    delta = np.eye(4)
+    delta[:3, :3] = R
+    delta[:3, 3] = com - R @ com + np.array([dx, dy, 0.0])
+    return delta @ T
 
 
 # ----------------------------------------------------------------------------- JSONL records
@@ -249,6 +276,8 @@ class TrialScene:
     obj: object = None
     T_world_object: np.ndarray | None = None
     T_world_camera: np.ndarray | None = None
+    T_world_object_given: np.ndarray | None = None
+    """The pose known-model planners were given (true pose plus hand-alignment error)."""
 
 
 def make_record(
@@ -280,6 +309,9 @@ def make_record(
         "seed": int(scene.seed),
         "T_world_object": _matrix_or_none(scene.T_world_object),
         "T_world_camera": _matrix_or_none(scene.T_world_camera),
+        "T_world_object_given": _matrix_or_none(scene.T_world_object_given)
+        if model_known or unit.protocol != "novel"  # the known-model protocols give the pose
+        else None,
         "grasp": grasp,
         "quality": _float_or_none(quality),
         "success": bool(outcome.get("success", False)),
@@ -337,17 +369,22 @@ class SimulationBackend:
 
     Attributes
     ----------
-    judge : tuple of (str, value)
-        Overrides of top-level ``evaluation.sim.JudgeConfig`` fields (hashable, hence items).
-    depth_noise : tuple of (str, value)
-        Overrides of ``suctionkit.noise.DepthNoise`` (see ``EvaluationConfig.depth_noise``).
+    judge : JudgeConfig
+        The judge, with the run's execution noise (``EvaluationConfig.executing_judge``).
+    depth_noise : DepthNoise
+        The sensor's noise (``EvaluationConfig.depth_noise``).
     intrinsics : str
         Camera preset (a ``CameraIntrinsics`` class method); the paper's camera is a Primesense.
     """
 
-    judge: tuple = ()
-    depth_noise: tuple = tuple(DEFAULT_DEPTH_NOISE.items())
+    judge: JudgeConfig = field(default_factory=JudgeConfig)
+    depth_noise: DepthNoise = field(default_factory=lambda: EvaluationConfig().depth_noise)
     intrinsics: str = "primesense"
+
+    @classmethod
+    def from_config(cls, config: EvaluationConfig) -> SimulationBackend:
+        """The backend of a run: its judge (with execution noise) and its sensor."""
+        return cls(judge=config.executing_judge, depth_noise=config.depth_noise)
 
     # -- objects
     def list_objects(self, object_set: str) -> list[tuple[str, str]]:
@@ -358,16 +395,11 @@ class SimulationBackend:
         return _load_object(object_set, object_name)
 
     # -- scene
-    def _judge_config(self):
-        from evaluation.sim import JudgeConfig
-
-        return JudgeConfig().replace(**dict(self.judge))
-
     def settle(self, obj, rng: np.random.Generator) -> np.ndarray:
         """A random resting pose from the judge's physics (drop and settle)."""
         from evaluation.sim import settle_object
 
-        T = settle_object(obj, rng, config=self._judge_config().world)
+        T = settle_object(obj, rng, config=self.judge.world)
         return np.asarray(T, dtype=np.float64)
 
     def render(self, obj, T_world_object, camera_rng, noise_rng):
@@ -377,7 +409,7 @@ class SimulationBackend:
         object by workspace bounds) but not its true-mesh normals, which a sensor lacks.
         """
         from suctionkit.camera import CameraIntrinsics, sample_camera_poses
-        from suctionkit.noise import DepthNoise, apply_depth_noise
+        from suctionkit.noise import apply_depth_noise
         from suctionkit.render import render_depth
         from suctionkit.scene import create_scene
 
@@ -385,8 +417,7 @@ class SimulationBackend:
         T_world_camera = sample_camera_poses(1, camera_rng)[0]
         scene = create_scene(obj, T_world_object)
         clean = render_depth(scene, intrinsics, T_world_camera, compute_normals=False)
-        noise = DepthNoise().replace(**dict(self.depth_noise))
-        return apply_depth_noise(clean, noise_rng, noise), T_world_camera
+        return apply_depth_noise(clean, noise_rng, self.depth_noise), T_world_camera
 
     def observation(self, depth, obj, T_world_object, planner):
         """The planner's view: the image, plus the model and its pose for known-model planners."""
@@ -409,7 +440,7 @@ class SimulationBackend:
     def execute(self, obj, T_world_object, grasp_world: SuctionGrasps, rng) -> dict:
         from evaluation.sim import run_trial
 
-        outcome = run_trial(obj, T_world_object, grasp_world, config=self._judge_config(), rng=rng)
+        outcome = run_trial(obj, T_world_object, grasp_world, config=self.judge, rng=rng)
         return outcome.to_dict()
 
     # -- known-model protocols
@@ -468,7 +499,10 @@ def run_novel_unit(backend, config: EvaluationConfig, unit: TrialUnit, emit) -> 
             derive_rng(seed, name, trial, STREAM_CAMERA),
             derive_rng(seed, name, trial, STREAM_NOISE),
         )
-        scene = TrialScene(unit, seed, obj, T_world_object, T_world_camera)
+        T_given = sample_alignment_error(
+            obj, T_world_object, config.execution_noise, derive_rng(seed, name, trial, STREAM_ALIGN)
+        )
+        scene = TrialScene(unit, seed, obj, T_world_object, T_world_camera, T_given)
     except Exception as exc:
         emit_setup_failure(scene, exc, emit)
         return
@@ -479,7 +513,8 @@ def run_novel_unit(backend, config: EvaluationConfig, unit: TrialUnit, emit) -> 
                 planner_name, config.planner_params.get(planner_name, {})
             )
             model_known = bool(getattr(planner, "requires_model", False))
-            obs = backend.observation(depth, obj, T_world_object, planner)
+            obs = backend.observation(depth, obj, T_given if model_known else T_world_object,
+                                      planner)  # fmt: skip
             plan_rng = derive_rng(seed, name, t, STREAM_PLAN, compute_stable_hash(planner_name))
             start = time.perf_counter()
             plan = planner.plan(obs, plan_rng)
@@ -654,7 +689,7 @@ def run_evaluation(
         With ``planners`` / ``model_planners`` resolved to explicit names.
     out_dir : str or Path
     backend : SimulationBackend or compatible, optional
-        Defaults to ``SimulationBackend(judge=config.judge)``.
+        Defaults to ``SimulationBackend.from_config(config)``.
     workers : int
         1 runs in this process; more uses a spawn ``ProcessPoolExecutor`` of that many processes.
     resume : bool
@@ -670,10 +705,7 @@ def run_evaluation(
     if not isinstance(workers, int) or workers < 1:
         raise ConfigError(f"workers={workers!r} must be an integer >= 1")
     if backend is None:
-        backend = SimulationBackend(
-            judge=tuple(sorted(config.judge.items())),
-            depth_noise=tuple(sorted(config.depth_noise.items())),
-        )
+        backend = SimulationBackend.from_config(config)
     # Fail fast on unknown planners or hyperparameters, before anything is written.
     for name in dict.fromkeys(config.planners + config.model_planners):
         backend.create_planner(name, config.planner_params.get(name, {}))

@@ -7,8 +7,9 @@ import json
 
 import pytest
 
-from evaluation.config import EvaluationConfig
+from evaluation.config import EvaluationConfig, ExecutionNoise
 from suctionkit.cli import main
+from suctionkit.noise import DepthNoise
 
 
 def parse(argv):
@@ -30,9 +31,17 @@ def test_defaults_cover_every_registered_planner():
     assert config.trials == 3 and config.seed == 0
     assert set(config.planners) == set(planners.available())
     assert config.model_planners == ()
-    assert config.depth_noise == {"gamma_enabled": False, "gp_sigma_m": 0.002}
-    assert resolve_config(parse(["--depth-noise", "gp"])).depth_noise == {"gamma_enabled": False}
-    assert resolve_config(parse(["--depth-noise", "paper"])).depth_noise == {}
+    assert config.depth_noise == DepthNoise(gamma_enabled=False, gp_sigma_m=0.002)
+    gp = resolve_config(parse(["--depth-noise", "gp"])).depth_noise
+    assert gp == DepthNoise(gamma_enabled=False)
+    assert resolve_config(parse(["--depth-noise", "paper"])).depth_noise == DepthNoise()
+    assert config.execution_noise == ExecutionNoise() and config.execution_noise.enabled
+    off = resolve_config(parse(["--execution-noise", "0"])).execution_noise
+    assert off == ExecutionNoise().scaled(0) and not off.enabled
+    assert resolve_config(parse(["--execution-noise", "2"])).execution_noise == ExecutionNoise(
+    ).scaled(2)  # fmt: skip
+    with pytest.raises(SystemExit):
+        parse(["--execution-noise", "-1"])
     both = resolve_config(parse(["--protocol", "all"]))
     assert both.protocols == ("novel", "known-best", "known-random")
     assert both.model_planners and all(get_spec(n).requires_model for n in both.model_planners)

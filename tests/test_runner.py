@@ -224,8 +224,18 @@ def test_resume_with_another_config_is_refused(tmp_path):
 
 
 def test_unknown_config_key_and_bad_values():
-    with pytest.raises(ConfigError, match="unknown keys \\['trails'\\]"):
+    with pytest.raises(ConfigError, match="no field\\(s\\) \\['trails'\\]"):
         EvaluationConfig.from_dict({"trails": 3})
+    with pytest.raises(ConfigError, match="JudgeConfig has no field"):
+        EvaluationConfig.from_dict({"judge": {"lift_hieght_m": 0.1}})
+    with pytest.raises(ConfigError, match="SuctionToolConfig.cup_radius_m=-1"):
+        EvaluationConfig(judge={"tool": {"cup_radius_m": -1}})
+    with pytest.raises(ConfigError, match="DepthNoise.gp_sigma_m"):
+        EvaluationConfig(depth_noise={"gp_sigma_m": -0.1})
+    with pytest.raises(ConfigError, match="through execution_noise"):
+        EvaluationConfig(judge={"position_noise_m": 0.001})
+    with pytest.raises(ConfigError, match="ExecutionNoise.position_m"):
+        EvaluationConfig(execution_noise={"position_m": -1.0})
     with pytest.raises(ConfigError, match="trials=0"):
         EvaluationConfig(trials=0)
     with pytest.raises(ConfigError, match="unknown \\['bogus'\\]"):
@@ -257,12 +267,13 @@ def test_known_protocols_rank_and_classify(tmp_path):
     rand = [r for r in records if r["protocol"] == "known-random"]
     assert len(best) == len(rand) == 8  # 1 object x 2 poses x 4 trials
     assert sorted(r["trial"] for r in best) == list(range(8))
-    # known-best: the highest-z reachable grasp, the same grasp on the object in every trial
-    # of a pose, with the object moved to a new planar position and rotation each time.
+    # known-best: the highest-z reachable grasp, the same grasp on the object (as the planner
+    # was given its pose) in every trial of a pose, with the object moved to a new planar
+    # position and rotation each time, and aligned by hand anew.
     for pose in range(2):
         rows = [r for r in best if r["trial"] // 4 == pose]
         in_object = {
-            tuple(np.round(invert_transform(np.array(r["T_world_object"]))
+            tuple(np.round(invert_transform(np.array(r["T_world_object_given"]))
                            @ [*r["grasp"]["point"], 1.0], 9))
             for r in rows
         }  # fmt: skip
@@ -275,6 +286,58 @@ def test_known_protocols_rank_and_classify(tmp_path):
     assert len({json.dumps(r["grasp"]) for r in rand}) == 8
     for r in rand:
         assert r["quality"] == pytest.approx(min(r["grasp"]["point"][2] * 10, 1.0))
+
+
+def test_hand_alignment_error_is_planar_and_can_be_turned_off(tmp_path):
+    """Known-model planners get the true pose moved in the table plane by the alignment error
+    (default 2 mm / 2 degrees); scaled to 0 they get the true pose."""
+    from evaluation.config import ExecutionNoise
+
+    def run(noise, out):
+        config = make_config(
+            protocols=("known-best", "novel"), model_planners=("model_steady",),
+            planners=("model_steady", "steady"), object_sets=("typical",), trials=20,
+            num_mesh_grasps=30, num_stable_poses=1, execution_noise=noise,
+        )  # fmt: skip
+        return run_evaluation(config, out, backend=FakeBackend())
+
+    records = run(ExecutionNoise(), tmp_path / "on")
+    model = [r for r in records if r["model_known"]]
+    assert all(r["T_world_object_given"] is None for r in records if not r["model_known"])
+    offsets, turns = [], []
+    for r in model:
+        T, G = np.array(r["T_world_object"]), np.array(r["T_world_object_given"])
+        delta = G @ invert_transform(T)
+        np.testing.assert_allclose(delta[2], [0, 0, 1, 0], atol=1e-12)  # stays on the table
+        offsets.append(delta[:2, 3])
+        turns.append(np.arctan2(delta[1, 0], delta[0, 0]))
+    turns = np.array(turns)
+    assert 0.015 < turns.std() < 0.06 and np.abs(turns).max() > 1e-4
+    off = records_off = run(ExecutionNoise().scaled(0), tmp_path / "off")
+    for r in (r for r in off if r["model_known"]):
+        np.testing.assert_allclose(r["T_world_object_given"], r["T_world_object"], atol=1e-12)
+    assert records_off and json.loads((tmp_path / "off" / CONFIG_FILE).read_text())[
+        "execution_noise"] == ExecutionNoise().scaled(0).to_dict()  # fmt: skip
+
+
+def test_execution_noise_is_in_config_json_and_reaches_the_judge(tmp_path):
+    from evaluation.config import ExecutionNoise
+    from evaluation.runner import SimulationBackend
+
+    config = make_config(object_sets=("basic",), trials=1)
+    run_evaluation(config, tmp_path, backend=FakeBackend())
+    saved = json.loads((tmp_path / CONFIG_FILE).read_text())
+    assert saved["execution_noise"] == ExecutionNoise().to_dict()
+    assert saved["execution_noise"]["position_m"] > 0
+    judge = SimulationBackend.from_config(config).judge
+    assert judge.position_noise_m == config.execution_noise.position_m > 0
+    assert judge.approach_noise_rad == config.execution_noise.approach_rad > 0
+    twice = ExecutionNoise().scaled(2.0)
+    default = ExecutionNoise()
+    assert twice.alignment_rotation_rad == pytest.approx(2 * default.alignment_rotation_rad)
+    # A run saved before execution noise existed had none.
+    old = {k: v for k, v in config.to_dict().items() if k != "execution_noise"}
+    assert not EvaluationConfig.from_dict(old).execution_noise.enabled
 
 
 def test_known_random_shares_outcomes_between_planners(tmp_path):
@@ -416,9 +479,11 @@ def test_simulation_backend_sensor_noise(box):
     from evaluation.runner import SimulationBackend
 
     T = make_transform(translation=[0.0, 0.0, 0.025])  # the 5 cm tall box resting on z = 0
-    quiet = SimulationBackend(depth_noise=(("gamma_enabled", False), ("gp_enabled", False)))
+    from evaluation.config import create_depth_noise
+
+    quiet = SimulationBackend(depth_noise=create_depth_noise("none"))
     clean, T_cam = quiet.render(box, T, np.random.default_rng(1), np.random.default_rng(2))
-    noisy, T_cam2 = SimulationBackend(depth_noise=tuple(DEFAULT_DEPTH_NOISE.items())).render(
+    noisy, T_cam2 = SimulationBackend().render(
         box, T, np.random.default_rng(1), np.random.default_rng(2)
     )
     np.testing.assert_array_equal(T_cam, T_cam2)  # the camera comes from its own stream

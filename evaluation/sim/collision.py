@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from suctionkit.errors import ConfigError
+from suctionkit.config import ConfigMixin
 from suctionkit.geometry import compute_frames
 
 log = logging.getLogger(__name__)
@@ -31,7 +31,7 @@ CACHE_ENV = "SUCTIONKIT_CACHE"
 
 
 @dataclass(frozen=True)
-class VhacdParams:
+class VhacdParams(ConfigMixin):
     """Parameters of the VHACD convex decomposition (names follow ``pybullet.vhacd``)."""
 
     resolution: int = 100_000
@@ -49,18 +49,17 @@ class VhacdParams:
     """Smallest part volume, relative to the object's (pybullet's default)."""
 
     def __post_init__(self) -> None:
-        ok = (
-            self.resolution >= 10_000
-            and self.concavity > 0
-            and self.max_vertices_per_hull >= 4
-            and self.depth >= 1
-            and self.min_volume_per_hull >= 0
+        self.check_ranges(
+            {
+                "resolution": self.resolution >= 10_000,
+                "concavity": self.concavity > 0,
+                "max_vertices_per_hull": self.max_vertices_per_hull >= 4,
+                "depth": self.depth >= 1,
+                "min_volume_per_hull": self.min_volume_per_hull >= 0,
+            },
+            "resolution >= 10000, concavity > 0, max_vertices_per_hull >= 4, depth >= 1, "
+            "min_volume_per_hull >= 0",
         )
-        if not ok:
-            raise ConfigError(
-                f"VhacdParams {asdict(self)} out of range (resolution >= 10000, concavity > 0, "
-                "max_vertices_per_hull >= 4, depth >= 1, min_volume_per_hull >= 0)"
-            )
 
 
 def compute_cache_dir() -> Path:

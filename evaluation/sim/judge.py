@@ -121,13 +121,12 @@ class JudgeConfig(ConfigMixin):
             "position_noise_m": self.position_noise_m >= 0,
             "approach_noise_rad": self.approach_noise_rad >= 0,
         }
-        for name, ok in checks.items():
-            if not ok:
-                raise ConfigError(
-                    f"JudgeConfig.{name}={getattr(self, name)!r} is out of range (angles in "
-                    "[0, 180] degrees, distances and noise >= 0, speeds and accelerations > 0, "
-                    "transport_direction a 3-vector with a horizontal component)"
-                )
+        self.check_ranges(
+            checks,
+            "angles in [0, 180] degrees, distances and noise >= 0, speeds and "
+            "accelerations > 0, transport_direction a 3-vector with a horizontal "
+            "component",
+        )
 
 
 @dataclass(frozen=True)
@@ -418,7 +417,11 @@ def simulate_trial(
     p, v = _perturb_grasp(grasp_world.points[0], grasp_world.approaches[0], config, rng)
 
     angle = float(np.degrees(np.arccos(np.clip(-v[2], -1.0, 1.0))))
-    approach_details = {"approach_angle_deg": angle}
+    approach_details = {
+        "approach_angle_deg": angle,
+        "executed_point": p.tolist(),
+        "executed_approach": v.tolist(),
+    }
     if angle > config.max_approach_angle_deg:
         outcome = _outcome(
             TrialReason.UNREACHABLE, "approach", seal_details=approach_details, holding_force_n=hold

@@ -9,13 +9,12 @@ vacuum pressure, the generator's payload and the lip's friction.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
 from suctionkit.config import ConfigMixin
 from suctionkit.constants import GRAVITY_M_S2
-from suctionkit.errors import ConfigError
 
 
 @dataclass(frozen=True)
@@ -91,14 +90,12 @@ class SuctionToolConfig(ConfigMixin):
             "friction_coefficient": self.friction_coefficient >= 0,
             "peel_factor": self.peel_factor > 0,
         }
-        for name, ok in checks.items():
-            if not ok:
-                raise ConfigError(
-                    f"SuctionToolConfig.{name}={getattr(self, name)!r} is out of range "
-                    "(lengths > 0, cup_body_radius_m >= cup_radius_m, angle in [0, 90), "
-                    "num_rim_points integer >= 8, ring fractions in (0, 1), pressure in "
-                    "(0, 101325] Pa)"
-                )
+        self.check_ranges(
+            checks,
+            "lengths > 0, cup_body_radius_m >= cup_radius_m, angle in [0, 90), "
+            "num_rim_points integer >= 8, ring fractions in (0, 1), pressure in (0, "
+            "101325] Pa",
+        )
 
     @property
     def cup_area_m2(self) -> float:
@@ -113,11 +110,6 @@ class SuctionToolConfig(ConfigMixin):
     def holding_force_n(self) -> float:
         """Largest pull-off force the cup resists: suction force capped by the payload."""
         return float(min(self.suction_force_n, self.payload_kg * GRAVITY_M_S2))
-
-    def to_dict(self) -> dict:
-        d = asdict(self)
-        d["inner_ring_fractions"] = list(self.inner_ring_fractions)
-        return d
 
 
 def create_cup_pattern(tool: SuctionToolConfig) -> tuple[np.ndarray, np.ndarray]:

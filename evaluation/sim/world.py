@@ -27,7 +27,7 @@ from evaluation.sim.collision import (
 )
 from suctionkit.config import ConfigMixin
 from suctionkit.constants import GRAVITY_M_S2
-from suctionkit.errors import ConfigError, require
+from suctionkit.errors import require
 from suctionkit.geometry import invert_transform, make_transform
 from suctionkit.mesh import ObjectModel
 
@@ -98,13 +98,11 @@ class WorldConfig(ConfigMixin):
             "rest_duration_s": self.rest_duration_s >= 0,
             "max_settle_time_s": self.max_settle_time_s > 0,
         }
-        for name, ok in checks.items():
-            if not ok:
-                raise ConfigError(
-                    f"WorldConfig.{name}={getattr(self, name)!r} is out of range (time step in "
-                    "(0, 0.01] s, frictions and thresholds >= 0, collision 'vhacd' or "
-                    "'convex_hull')"
-                )
+        self.check_ranges(
+            checks,
+            "time step in (0, 0.01] s, frictions and thresholds >= 0, collision 'vhacd' "
+            "or 'convex_hull'",
+        )
 
 
 @dataclass(frozen=True, eq=False)

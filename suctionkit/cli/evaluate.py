@@ -47,6 +47,16 @@ _positive_int = _int_at_least(1)
 _nonnegative_int = _int_at_least(0)
 
 
+def _nonnegative_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not (value >= 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
+    return value
+
+
 def _planner_param(text: str) -> tuple[str, str, object]:
     """``NAME.KEY=VALUE`` -> ``(name, key, value)``; VALUE is JSON when it parses, else text."""
     import json
@@ -140,6 +150,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "object 0.6 m away by ~2 cm); paper is the full training model; none is clean depth",
     )
     parser.add_argument(
+        "--execution-noise",
+        type=_nonnegative_float,
+        default=None,
+        metavar="SCALE",
+        help="scale of the execution noise (docs/judge.md): the executed grasp is off the "
+        "planned one by 1 mm and 1 degree (1 sigma), and known-model planners get a pose off "
+        "the true one by a 2 mm / 2 degree hand alignment. 1 is the default, 0 turns it off, 2 "
+        "doubles it",
+    )
+    parser.add_argument(
         "--out",
         type=Path,
         default=None,
@@ -165,7 +185,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def resolve_config(args: argparse.Namespace):
     """The ``EvaluationConfig`` of the command line (with the saved one's values on resume)."""
-    from evaluation.config import DEPTH_NOISE_PRESETS, PROTOCOLS, EvaluationConfig
+    from evaluation.config import (
+        PROTOCOLS,
+        EvaluationConfig,
+        ExecutionNoise,
+        create_depth_noise,
+    )
     from evaluation.runner import CONFIG_FILE
 
     saved = None
@@ -186,7 +211,13 @@ def resolve_config(args: argparse.Namespace):
         ("num_mesh_grasps", args.mesh_grasps),
         (
             "depth_noise",
-            None if args.depth_noise is None else DEPTH_NOISE_PRESETS[args.depth_noise],
+            None if args.depth_noise is None else create_depth_noise(args.depth_noise).to_dict(),
+        ),
+        (
+            "execution_noise",
+            None
+            if args.execution_noise is None
+            else ExecutionNoise().scaled(args.execution_noise).to_dict(),
         ),
     ):
         if value is not None:

@@ -141,10 +141,7 @@ def create_backend(run_config: dict | None = None):
     except ConfigError as exc:
         log.warning("run config not understood (%s); using the default sensor", exc)
         return SimulationBackend()
-    return SimulationBackend(
-        judge=tuple(sorted(config.judge.items())),
-        depth_noise=tuple(sorted(config.depth_noise.items())),
-    )
+    return SimulationBackend.from_config(config)
 
 
 def create_inspector_scene(
