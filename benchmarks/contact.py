@@ -1,7 +1,8 @@
 """Throughput of the contact model: seal, wrench resistance and robust wrench resistance.
 
-Objects: the 10 x 10 x 5 cm box (12 faces) and an icosphere of radius 4 cm with 5 subdivisions
-(20,480 faces). 1,000 grasps are sampled uniformly on each surface (head-on, inward normal).
+Objects: the 10 x 10 x 5 cm box (12 faces), an icosphere of radius 4 cm with 5 subdivisions
+(20,480 faces), and a 10 x 10 x 1 cm plate drilled with nine 3 mm holes (not convex, so sealed
+grasps also cast the seal's hole lattice). 1,000 grasps are sampled uniformly on each surface (head-on, inward normal).
 Each timing is the best of ``--repeats`` runs (the CPU is shared; the best run is the least
 disturbed one). The reference QP (clarabel, one solve per grasp) runs on a subsample and its
 rate is extrapolated; the fast/QP ratio compares wrench-only rates on the same grasps.
@@ -49,7 +50,7 @@ def bench_object(name, obj, args):
         compute_wrench_resistance,
         sample_surface_grasps,
     )
-    from suctionkit.contact.seal import compute_cup_ray_array
+    from suctionkit.contact.seal import compute_cup_ray_array, is_hole_free
     from suctionkit.cup import SuctionCup
     from suctionkit.geometry import compute_frames
 
@@ -90,6 +91,8 @@ def bench_object(name, obj, args):
         "grasps": n,
         "samples_per_grasp": args.samples,
         "rays_per_sample": rays,
+        "hole_lattice_rays": len(compute_cup_rays(cup).hole_homogeneous),
+        "convex_skips_hole_lattice": bool(is_hole_free(obj)),
         "seal_grasps_per_s": n / t_seal,
         "wrench_grasps_per_s": n / t_wrench,
         "robust_grasps_per_s": n / t_robust,
@@ -120,6 +123,12 @@ def main(argv=None):
     parser.add_argument("--output", type=Path, default=RESULTS)
     args = parser.parse_args(argv)
 
+    plate = trimesh.creation.box((0.1, 0.1, 0.01))
+    for x in (-0.03, 0.0, 0.03):
+        for y in (-0.03, 0.0, 0.03):
+            drill = trimesh.creation.cylinder(radius=0.0015, height=0.05, sections=32)
+            drill.apply_translation((x, y, 0.0))
+            plate = plate.difference(drill, engine="manifold")
     objects = {
         "box_10x10x5cm": create_box((0.1, 0.1, 0.05), mass_kg=1.0),
         "icosphere_r4cm_20k": create_object(
@@ -127,6 +136,9 @@ def main(argv=None):
             mass_kg=1.0,
             compute_poses=False,
         ),
+        # Not convex, so every grasp that passes the other seal tests also casts the hole
+        # lattice (convex meshes cannot have holes and skip it).
+        "plate_9_holes_3mm": create_object(plate, mass_kg=0.2, compute_poses=False),
     }
     rows = [bench_object(name, obj, args) for name, obj in objects.items()]
 

@@ -78,6 +78,79 @@ def test_plate_with_a_hole_inside_the_ring(cup):
     assert seal.valid[0]
 
 
+def drilled_plate(centre_xy, diameter_m, thickness_m=0.004):
+    """A 5 x 5 cm plate (top face at z = 0) with one vertical through-hole. The 48-gon drill's
+    inscribed circle is within 0.2 % of ``diameter_m``."""
+    plate = trimesh.creation.box((0.05, 0.05, thickness_m))
+    plate.apply_translation((0.0, 0.0, -0.5 * thickness_m))
+    drill = trimesh.creation.cylinder(radius=0.5 * diameter_m, height=0.05, sections=48)
+    drill.apply_translation((*centre_xy, 0.0))
+    return make_object(plate.difference(drill, engine="manifold"))
+
+
+def test_3mm_hole_5mm_from_the_centre_is_found_at_every_roll(cup):
+    """The issue's case: the 8 r/2 and centre rays alone miss it at most rolls."""
+    obj = drilled_plate((0.005, 0.0), 0.003)
+    n = 360
+    g = grasps(np.zeros((n, 3)), [DOWN] * n)
+    seal = compute_seal(obj, g, cup, rng=np.random.default_rng(0))
+    assert set(seal.reason_names) == {"hole"} and seal.valid.all()
+
+
+def test_2mm_holes_anywhere_inside_the_ring_at_random_rolls(cup):
+    """Drilled plates with 2 mm holes at random positions inside the ring's inscribed circle,
+    each grasped at its centre at 50 random rolls: every one is a hole; the same plate grasped
+    far from its hole seals."""
+    from suctionkit.contact.seal import MIN_HOLE_DIAMETER_M
+
+    rng = np.random.default_rng(11)
+    inner = cup.radius_m * np.cos(np.pi / cup.num_vertices)
+    a = 0.5 * MIN_HOLE_DIAMETER_M
+    for _ in range(12):
+        rho = (inner - a) * np.sqrt(rng.uniform(0.0, 1.0))
+        phi = rng.uniform(0.0, 2.0 * np.pi)
+        obj = drilled_plate((rho * np.cos(phi), rho * np.sin(phi)), MIN_HOLE_DIAMETER_M)
+        far = [-0.012, -0.012, 0.0] if rho * np.cos(phi) > -0.004 else [0.012, 0.012, 0.0]
+        n = 50
+        g = grasps([[0.0, 0.0, 0.0]] * n + [far] * n, [DOWN] * (2 * n))
+        seal = compute_seal(obj, g, cup, rng=rng)
+        assert seal.reason_names[:n] == ["hole"] * n, (rho, phi)
+        assert seal.reason_names[n:] == ["sealed"] * n, (rho, phi)
+
+
+def test_hole_lattice_covers_the_ring():
+    """Every point of the ring's inscribed circle, less a hole radius, is within the covering
+    radius (0.9 of a 1 mm hole radius) of some lattice point."""
+    from suctionkit.contact.seal import create_hole_lattice
+
+    inner = 0.0075 * np.cos(np.pi / 8)
+    lattice = create_hole_lattice(inner, 0.002)
+    rng = np.random.default_rng(0)
+    rho = (inner - 0.001) * np.sqrt(rng.uniform(0, 1, 20000))
+    phi = rng.uniform(0, 2 * np.pi, 20000)
+    q = np.stack([rho * np.cos(phi), rho * np.sin(phi)], axis=1)
+    nearest = np.min(np.linalg.norm(q[:, None] - lattice[None], axis=2), axis=1)
+    assert nearest.max() < 0.9e-3 + 1e-9
+    assert np.hypot(*lattice.T).max() < inner  # all inside the ring
+
+
+def test_only_non_convex_meshes_cast_the_hole_lattice(box):
+    """A convex body has no hole inside a ring whose rim rays all hit, so it skips the lattice;
+    a plate with one 1 mm hole in 30 x 30 cm is not convex (its volume is within 1e-4 of its
+    hull's, so a volume test would call it convex)."""
+    from suctionkit.contact.seal import is_hole_free
+
+    assert is_hole_free(box)
+    big = trimesh.creation.box((0.3, 0.3, 0.004))
+    drill = trimesh.creation.cylinder(radius=0.0005, height=0.05, sections=24)
+    holed = make_object(big.difference(drill, engine="manifold"))
+    assert not is_hole_free(holed)
+    far = compute_seal(holed, grasps([[0.05, 0.05, 0.002]], [DOWN]), SuctionCup())
+    assert far.reason_names == ["sealed"]
+    plate = drilled_plate((0.004, -0.003), 0.002)
+    assert not is_hole_free(plate)
+
+
 def test_sphere_smaller_than_cup_does_not_seal(small_sphere, cup):
     # Sphere radius 5 mm < cup radius 7.5 mm: every rim ray passes beside the sphere.
     seal = compute_seal(small_sphere, grasps([[0, 0, 0.005]], [DOWN]), cup)

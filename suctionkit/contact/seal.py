@@ -9,8 +9,10 @@ is feasible iff
 
 1. every rim ray hits the mesh (otherwise ``"no_contact"``: an edge, an overhang, an object
    smaller than the cup),
-2. every interior ray (the centre and a few at r/2) hits it (otherwise ``"hole"``: a through
-   hole inside the contact ring),
+2. every interior ray hits it (otherwise ``"hole"``: a through hole inside the contact ring).
+   The centre and a few rays at r/2 are cast for every grasp; a grasp that passes every other
+   test also casts a hexagonal lattice of rays over the whole ring (:data:`MIN_HOLE_DIAMETER_M`),
+   so that any through-hole of 2 mm or more inside the ring is found at every roll,
 3. no hit lies inside the cone between the rim and the apex (otherwise ``"cone_collision"``;
    the rays start behind the cup, so this also covers collisions during the approach): an
    interior hit above the cone surface, a grasp point hidden behind another surface, or a
@@ -21,7 +23,9 @@ is feasible iff
 
 Reasons are reported in that order of precedence, except that a grasp whose springs are
 over-stretched is ``"stretch"`` rather than a rim-sample ``"cone_collision"`` (both happen when
-the ring straddles a convex edge; the verdict is the same).
+the ring straddles a convex edge; the verdict is the same), and that a hole found only by the
+lattice is reported for grasps that pass every other test (one that already fails keeps its
+first reason; the verdict is the same).
 
 All geometry is computed in the cup frame, where the planar offsets of every ray are fixed by
 the cup and only the hit depths along ``v`` vary, so the whole batch is a few array operations
@@ -32,6 +36,7 @@ from __future__ import annotations
 
 import enum
 import logging
+import weakref
 from dataclasses import dataclass, fields
 from functools import lru_cache
 
@@ -61,6 +66,15 @@ class SealReason(enum.IntEnum):
     STRETCH = 5
     """A spring changes length by more than ``SuctionCup.max_stretch``."""
 
+
+MIN_HOLE_DIAMETER_M = 0.002
+"""Through-holes of this diameter or more whose opening lies inside the contact ring (its
+inscribed circle, radius ``r cos(pi / n)``) are always found: the hole lattice's covering radius
+is 0.9 of the hole's radius, so some lattice ray passes through the hole at any roll."""
+
+HOLE_COVERING_FRACTION = 0.9
+"""Covering radius of the hole lattice as a fraction of ``MIN_HOLE_DIAMETER_M / 2`` (below 1, so
+the nearest lattice point to a hole's centre is strictly inside the hole)."""
 
 SEAL_CHUNK_ROWS = 65536
 """Grasp rows per ray cast (about 2.4 M rays, 58 MB of float32 rays with the default cup)."""
@@ -92,6 +106,9 @@ class CupRays:
     rim_fraction: np.ndarray
     homogeneous: np.ndarray
     """(K, 4) float32 rows ``(x, y, 1, 1)`` used to build rays with one matrix product."""
+    hole_homogeneous: np.ndarray
+    """(H, 4) float32 rows ``(x, y, 1, 1)`` of the hole lattice (:func:`create_hole_lattice`),
+    cast only for grasps that pass every other test."""
 
     @property
     def num_rays(self) -> int:
@@ -114,9 +131,44 @@ def _cup_rays(radius_m: float, num_vertices: int, num_spring_samples: int) -> Cu
     rim = vertices[:, None] * (1.0 - fraction[:, None]) + nxt[:, None] * fraction[:, None]
     offsets = np.concatenate([np.zeros((1, 2)), interior, rim.reshape(-1, 2)])
     homogeneous = np.concatenate([offsets, np.ones((len(offsets), 2))], axis=1).astype(np.float32)
-    for arr in (offsets, interior_vertex, fraction, homogeneous):
+    lattice = create_hole_lattice(radius_m * np.cos(np.pi / n))
+    hole_homogeneous = np.concatenate([lattice, np.ones((len(lattice), 2))], axis=1).astype(
+        np.float32
+    )
+    for arr in (offsets, interior_vertex, fraction, homogeneous, hole_homogeneous):
         arr.setflags(write=False)
-    return CupRays(offsets, interior_vertex, fraction, homogeneous)
+    return CupRays(offsets, interior_vertex, fraction, homogeneous, hole_homogeneous)
+
+
+def create_hole_lattice(
+    inner_radius_m: float, hole_diameter_m: float = MIN_HOLE_DIAMETER_M
+) -> np.ndarray:
+    """Planar offsets of a hexagonal lattice of rays that meets every hole of
+    ``hole_diameter_m`` whose opening lies within ``inner_radius_m`` of the cup's axis.
+
+    A hexagonal lattice of spacing ``s`` has covering radius ``s / sqrt(3)``: every point of the
+    plane is that close to a lattice point. With a covering radius ``c`` below the hole's radius
+    ``a``, the lattice point nearest a hole's centre lies inside the hole, whatever the roll of
+    the lattice about the axis. Holes inside the circle of radius ``R`` have centres within
+    ``R - a``, so the lattice points within ``R - a + c`` suffice.
+
+    Returns
+    -------
+    (H, 2) float64
+        Offsets in metres (about 60 for the default 15 mm cup).
+    """
+    a = 0.5 * hole_diameter_m
+    c = HOLE_COVERING_FRACTION * a
+    spacing = c * np.sqrt(3.0)
+    reach = inner_radius_m - a + c
+    if reach <= 0:
+        return np.zeros((1, 2))
+    k = int(np.ceil(reach / spacing)) + 2
+    i, j = np.meshgrid(np.arange(-k, k + 1), np.arange(-k, k + 1), indexing="ij")
+    x = spacing * (i + 0.5 * j)
+    y = spacing * (np.sqrt(3.0) / 2.0) * j
+    points = np.stack([x.ravel(), y.ravel()], axis=1)
+    return points[np.hypot(points[:, 0], points[:, 1]) <= reach]
 
 
 def compute_cup_rays(cup: SuctionCup) -> CupRays:
@@ -433,6 +485,12 @@ def _seal_core_block(obj, points, approaches, cup, roll_rad, tol) -> SealCore:
     reason[~interior_hit] = SealReason.HOLE
     reason[~rim_hit] = SealReason.NO_CONTACT
     reason[~valid] = SealReason.INVALID
+    candidates = np.flatnonzero(reason == SealReason.SEALED)
+    if len(candidates) and not is_hole_free(obj):
+        # Start the lattice rays at the apex: only surface between the apex and beyond counts.
+        start = -apex_depth[candidates]
+        reason[candidates[_find_holes(obj, p[candidates], v[candidates], frames[candidates],
+                                      start, rays)]] = SealReason.HOLE  # fmt: skip
     sealed = reason == SealReason.SEALED
 
     contact_points = p + np.where(np.isfinite(contact_depth), contact_depth, 0.0)[:, None] * v
@@ -452,6 +510,71 @@ def _seal_core_block(obj, points, approaches, cup, roll_rad, tol) -> SealCore:
         apex_depth=apex_depth,
         stretch=stretch,
     )
+
+
+_HOLE_FREE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def is_hole_free(obj) -> bool:
+    """True if no ray can pass through ``obj`` inside a sealed ring: the mesh is convex (every
+    face lies on its convex hull, within 1 um). The projection of a convex body along any
+    direction is convex, so when every rim ray hits it, every ray inside the ring does too and
+    the hole lattice need not be cast. Computed once per object (cached weakly)."""
+    cached = _HOLE_FREE.get(obj)
+    if cached is None:
+        cached = _compute_is_convex(obj)
+        _HOLE_FREE[obj] = cached
+    return cached
+
+
+def _compute_is_convex(obj) -> bool:
+    import open3d as o3d
+    import trimesh
+
+    vertices = np.asarray(obj.vertices, dtype=np.float64)
+    faces = np.asarray(obj.faces, dtype=np.int64)
+    try:
+        hull = trimesh.Trimesh(vertices, faces, process=False).convex_hull
+    except Exception:  # qhull fails on degenerate (flat) input: treat as possibly holed
+        return False
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(
+        o3d.core.Tensor(np.asarray(hull.vertices, np.float32)),
+        o3d.core.Tensor(np.asarray(hull.faces, np.uint32)),
+    )
+    centroids = vertices[faces].mean(axis=1).astype(np.float32)
+    distance = scene.compute_distance(o3d.core.Tensor(centroids)).numpy()
+    return bool(np.all(distance <= TOL_CONVEX_M))
+
+
+TOL_CONVEX_M = 1e-6
+"""A face whose centroid is farther than this from the convex hull makes the mesh non-convex
+(float32 distance queries resolve about 1e-7 m at the size of a tabletop object)."""
+
+
+def _find_holes(obj, points, approaches, frames, standoff, rays: CupRays) -> np.ndarray:
+    """(M,) bool: some ray of the hole lattice, started ``standoff`` before the grasp point's
+    base plane, passes the object without a hit (a through-hole inside the ring). One any-hit
+    query (``test_occlusions``) for the whole batch."""
+    import open3d as o3d
+
+    ray_array = _build_rays(rays.hole_homogeneous, points, approaches, frames, standoff)
+    tensor = o3d.core.Tensor.from_numpy(ray_array.reshape(-1, 6))
+    hit = obj.raycasting_scene.test_occlusions(tensor).numpy().reshape(len(points), -1)
+    return ~hit.all(axis=1)
+
+
+def _build_rays(homogeneous, points, approaches, frames, standoff) -> np.ndarray:
+    """(M, K, 6) float32 rays of a planar pattern pushed back by ``standoff`` along ``-v``."""
+    base = points - standoff[:, None] * approaches
+    # Ray k = (base + off_kx x + off_ky y, v): one (K, 4) @ (M, 4, 6) product in float32 with
+    # rows (off_kx, off_ky, 1, 1) and blocks [[x, 0], [y, 0], [base, 0], [0, v]].
+    blocks = np.zeros((len(points), 4, 6), dtype=np.float32)
+    blocks[:, 0, :3] = frames[:, :, 0]
+    blocks[:, 1, :3] = frames[:, :, 1]
+    blocks[:, 2, :3] = base
+    blocks[:, 3, 3:] = approaches
+    return np.matmul(homogeneous, blocks)
 
 
 def compute_cup_ray_array(obj, points, approaches, frames, cup: SuctionCup):
@@ -483,15 +606,7 @@ def compute_cup_ray_array(obj, points, approaches, frames, cup: SuctionCup):
     com = np.asarray(obj.center_of_mass, dtype=np.float64)
     radius = obj.bounding_radius_m
     standoff = np.maximum(np.einsum("ij,ij->i", p - com, v) + radius + cup.height_m, cup.height_m)
-    base = p - standoff[:, None] * v
-    # Ray k = (base + off_kx x + off_ky y, v): one (K, 4) @ (M, 4, 6) product in float32 with
-    # rows (off_kx, off_ky, 1, 1) and blocks [[x, 0], [y, 0], [base, 0], [0, v]].
-    blocks = np.zeros((len(p), 4, 6), dtype=np.float32)
-    blocks[:, 0, :3] = frames[:, :, 0]
-    blocks[:, 1, :3] = frames[:, :, 1]
-    blocks[:, 2, :3] = base
-    blocks[:, 3, 3:] = v
-    return np.matmul(rays.homogeneous, blocks), standoff
+    return _build_rays(rays.homogeneous, p, v, frames, standoff), standoff
 
 
 def _to_seal_result(core: SealCore, cup: SuctionCup) -> SealResult:
