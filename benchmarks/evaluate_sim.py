@@ -23,9 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
-from evaluation.objectsets import load_object
 from evaluation.sim import JudgeConfig, SimWorld, run_trial, settle_object
 from suctionkit.grasp import SuctionGrasps
+from suctionkit.objects import load_object
 
 RESULTS = Path(__file__).resolve().parent / "results" / "evaluate_sim.json"
 DEFAULT_OBJECTS = "box_cube,bar_flat,mug,bracket_l,heat_sink,sphere_17mm"

@@ -19,10 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
-from evaluation.objectsets import load_object_set
 from suctionkit.camera import CameraIntrinsics, sample_camera_poses
 from suctionkit.candidates import sample_image_grasps
 from suctionkit.noise import apply_depth_noise
+from suctionkit.objects import load_object_set
 from suctionkit.render import render_depth
 from suctionkit.scene import create_scene, sample_object_pose
 from suctionkit.thumbnail import compute_pose_features, compute_thumbnails

@@ -118,7 +118,7 @@ class EvaluationConfig(ConfigMixin):
     protocols : tuple of str
         Any of :data:`PROTOCOLS`.
     object_sets : tuple of str
-        Names understood by ``evaluation.objectsets.load_object_set``.
+        Names understood by ``suctionkit.objects.load_object_set`` (or folders of meshes).
     planners : tuple of str
         Planners of the novel-object protocol (registry names), resolved before the run starts.
     model_planners : tuple of str
@@ -157,6 +157,9 @@ class EvaluationConfig(ConfigMixin):
         within this angle of straight down and its contact point is above the table.
     accuracy_threshold : float
         Classification accuracy predicts success iff quality > this.
+    repair : str
+        How far the mesh loader may repair objects (``suctionkit.repair.REPAIR_MODES``:
+        ``strict``, ``auto``, ``hull``); matters for folders of your own meshes.
     """
 
     protocols: tuple[str, ...] = ("novel",)
@@ -174,6 +177,7 @@ class EvaluationConfig(ConfigMixin):
     num_stable_poses: int = 3
     reachable_angle_deg: float = 60.0
     accuracy_threshold: float = 0.5
+    repair: str = "auto"
 
     def __post_init__(self) -> None:
         for name in ("protocols", "object_sets", "planners", "model_planners"):
@@ -196,6 +200,12 @@ class EvaluationConfig(ConfigMixin):
                     f"EvaluationConfig.{name} must be a {cls.__name__} (or a dict of its "
                     f"fields), got {type(value).__name__}"
                 )
+        from suctionkit.repair import REPAIR_MODES
+
+        if self.repair not in REPAIR_MODES:
+            raise ConfigError(
+                f"EvaluationConfig.repair={self.repair!r}: choose from {list(REPAIR_MODES)}"
+            )
         unknown = sorted(set(self.protocols) - set(PROTOCOLS))
         if unknown or not self.protocols:
             raise ConfigError(

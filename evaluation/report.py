@@ -28,10 +28,11 @@ from pathlib import Path
 import numpy as np
 
 from evaluation.metrics import compute_metrics
+from suctionkit.objects.classes import OBJECT_CLASSES, UNCLASSIFIED
 
 log = logging.getLogger(__name__)
 
-CLASS_ORDER = ("basic", "typical", "adversarial")
+CLASS_ORDER = (*OBJECT_CLASSES, UNCLASSIFIED)
 
 # The paper's numbers (Mahler et al. 2018). AP and success rate in percent.
 PAPER_TABLE_III = {  # novel objects, image-based policies: class -> (AP, success rate)
@@ -409,6 +410,11 @@ def format_report_markdown(results: dict, figures: dict[str, list[str]] | None =
         for name in (figures or {}).get(protocol, []):
             lines += ["", f"![{name}]({name})"]
     lines += ["", _reasons_section(results), "", _per_object_section(results), ""]
+    skipped = config.get("skipped_objects") or []
+    if skipped:
+        lines += ["## Skipped object files", ""]
+        lines += [f"- `{file}`: {reason}" for file, reason in skipped]
+        lines += [""]
     return "\n".join(lines)
 
 

@@ -345,15 +345,15 @@ def emit_setup_failure(scene: TrialScene, exc: Exception, emit) -> None:
 
 # ----------------------------------------------------------------------------- services
 @lru_cache(maxsize=8)
-def _object_set(name: str):
-    from evaluation.objectsets import load_object_set
+def _object_set(name: str, repair: str = "auto"):
+    from suctionkit.objects import load_object_set
 
-    return load_object_set(name)
+    return load_object_set(name, repair=repair)
 
 
 @lru_cache(maxsize=256)
-def _load_object(set_name: str, object_name: str):
-    return _object_set(set_name).load(object_name)
+def _load_object(set_name: str, object_name: str, repair: str = "auto"):
+    return _object_set(set_name, repair).load(object_name)
 
 
 _PLANNERS: dict[str, object] = {}
@@ -375,24 +375,31 @@ class SimulationBackend:
         The sensor's noise (``EvaluationConfig.depth_noise``).
     intrinsics : str
         Camera preset (a ``CameraIntrinsics`` class method); the paper's camera is a Primesense.
+    repair : str
+        Repair mode objects are loaded with (``EvaluationConfig.repair``).
     """
 
     judge: JudgeConfig = field(default_factory=JudgeConfig)
     depth_noise: DepthNoise = field(default_factory=lambda: EvaluationConfig().depth_noise)
     intrinsics: str = "primesense"
+    repair: str = "auto"
 
     @classmethod
     def from_config(cls, config: EvaluationConfig) -> SimulationBackend:
-        """The backend of a run: its judge (with execution noise) and its sensor."""
-        return cls(judge=config.executing_judge, depth_noise=config.depth_noise)
+        """The backend of a run: its judge (with execution noise), its sensor, its repair."""
+        return cls(
+            judge=config.executing_judge, depth_noise=config.depth_noise, repair=config.repair
+        )
 
     # -- objects
     def list_objects(self, object_set: str) -> list[tuple[str, str]]:
         """``[(object name, object class)]`` of a set, in the set's order."""
-        return [(spec.name, spec.object_class) for spec in _object_set(object_set).specs]
+        return [
+            (spec.name, spec.object_class) for spec in _object_set(object_set, self.repair).specs
+        ]
 
     def load_object(self, object_set: str, object_name: str):
-        return _load_object(object_set, object_name)
+        return _load_object(object_set, object_name, self.repair)
 
     # -- scene
     def settle(self, obj, rng: np.random.Generator) -> np.ndarray:

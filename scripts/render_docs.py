@@ -25,10 +25,10 @@ def render_class(object_class: str, name: str, rng: np.random.Generator, out: Pa
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from evaluation.objectsets import load_object_set
     from suctionkit.camera import CameraIntrinsics, sample_camera_poses
     from suctionkit.candidates import sample_image_grasps
     from suctionkit.noise import apply_depth_noise
+    from suctionkit.objects import load_object_set
     from suctionkit.render import render_depth
     from suctionkit.scene import create_scene, sample_object_pose
 

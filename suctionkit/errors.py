@@ -27,6 +27,10 @@ class ConfigError(SuctionKitError, ValueError):
     """A configuration with an unknown key or a value out of range."""
 
 
+class ObjectSetError(ConfigError):
+    """An unknown object set or object name, or an unreadable manifest, URDF or object folder."""
+
+
 class MissingExtraError(SuctionKitError, ImportError):
     """An optional dependency is missing; the message names the extra to install."""
 
@@ -50,6 +54,32 @@ def require(module: str, extra: str):
             f"{module!r} is needed for this feature; install it with "
             f"`pip install 'suctionkit[{extra}]'`"
         ) from exc
+
+
+def did_you_mean(name: str, candidates, n: int = 3, cutoff: float = 0.4) -> str:
+    """The "did you mean" hint for an unknown ``name``: ``"; did you mean 'a' or 'b'?"`` or ``""``.
+
+    Parameters
+    ----------
+    name : str
+        The unknown name as given.
+    candidates : iterable of str
+        The names that would be accepted (duplicates are ignored, order is kept).
+    n : int
+        At most this many suggestions.
+    cutoff : float
+        Similarity in [0, 1] below which a candidate is not suggested (``difflib``'s ratio).
+
+    Examples
+    --------
+    >>> did_you_mean("adversrial", ["basic", "typical", "adversarial"])
+    "; did you mean 'adversarial'?"
+    """
+    import difflib
+
+    unique = list(dict.fromkeys(str(c) for c in candidates))
+    close = difflib.get_close_matches(str(name), unique, n=n, cutoff=cutoff)
+    return f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
 
 
 class PlannerInputError(SuctionKitError, ValueError):

@@ -9,8 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
-from suctionkit.constants import DEFAULT_DENSITY_KG_M3, TOL
+from suctionkit.constants import DEFAULT_DENSITY_KG_M3
 from suctionkit.errors import MeshError
+from suctionkit.repair import DEFAULT_REPAIR, check_repair_mode, repair_mesh
 
 log = logging.getLogger(__name__)
 
@@ -45,6 +46,9 @@ class ObjectModel:
         Probability of landing in each pose; sums to about 1.
     source : str
         File the mesh was read from, or ``""``.
+    repairs : tuple of str
+        Every repair step that changed the mesh when it was loaded, in order (see
+        :mod:`suctionkit.repair`); empty for a mesh that was clean.
     """
 
     vertices: np.ndarray
@@ -55,6 +59,7 @@ class ObjectModel:
     stable_poses: np.ndarray = field(default_factory=lambda: np.eye(4)[None])
     stable_pose_probabilities: np.ndarray = field(default_factory=lambda: np.ones(1))
     source: str = ""
+    repairs: tuple[str, ...] = ()
 
     @cached_property
     def trimesh(self):
@@ -115,6 +120,7 @@ class ObjectModel:
             self.stable_poses,
             self.stable_pose_probabilities,
             self.source,
+            self.repairs,
         )
 
     def to_open3d(self):
@@ -175,16 +181,16 @@ def create_object(
     source: str = "",
     require_closed: bool = True,
     compute_poses: bool = True,
+    repair: str = DEFAULT_REPAIR,
 ) -> ObjectModel:
     """Validate and repair a ``trimesh.Trimesh`` and wrap it as an :class:`ObjectModel`.
 
-    Repairs merge duplicate vertices, drop degenerate and duplicate faces, make winding
-    consistent and normals point outward, and fill small holes. Raises :class:`MeshError` for
-    what cannot be repaired. See :func:`load_object` for the parameters.
+    The repair ladder of :func:`suctionkit.repair.repair_mesh` never turns a closed mesh into
+    an open one; the steps it takes are recorded in :attr:`ObjectModel.repairs`. Raises
+    :class:`MeshError` for what cannot be repaired. See :func:`load_object` for the parameters.
     """
-    import trimesh
-
     label = source or name
+    check_repair_mode(repair)
     if mass_kg is not None and density_kg_m3 is not None:
         raise MeshError(f"{label}: give mass_kg or density_kg_m3, not both")
     for pname, value in (("mass_kg", mass_kg), ("density_kg_m3", density_kg_m3)):
@@ -197,6 +203,8 @@ def create_object(
     if not np.all(np.isfinite(vertices)):
         bad = int(np.sum(~np.all(np.isfinite(vertices), axis=1)))
         raise MeshError(f"{label}: {bad} vertices are NaN or infinite")
+    if faces.min() < 0 or faces.max() >= len(vertices):
+        raise MeshError(f"{label}: faces index vertices outside 0..{len(vertices) - 1}")
     extents = vertices.max(axis=0) - vertices.min(axis=0)
     if extents.max() > MAX_EXTENT_M:
         raise MeshError(
@@ -210,24 +218,15 @@ def create_object(
             f"(at least {MIN_EXTENT_M} m)"
         )
 
-    tm = trimesh.Trimesh(vertices, faces, process=False)
-    tm.merge_vertices(digits_vertex=int(-np.log10(TOL.merge_vertices_m)))
-    tm.update_faces(tm.nondegenerate_faces(height=1e-12))
-    tm.update_faces(tm.unique_faces())
-    tm.remove_unreferenced_vertices()
-    if len(tm.faces) == 0:
+    result = repair_mesh(mesh, repair=repair, label=label)
+    tm, closed = result.mesh, result.closed
+    if float(np.sum(tm.area_faces)) <= 0:
         raise MeshError(f"{label}: every face is degenerate (zero area)")
-    if not tm.is_watertight:
-        trimesh.repair.fill_holes(tm)
-    trimesh.repair.fix_winding(tm)
-    trimesh.repair.fix_normals(tm)
-    closed = tm.is_watertight and tm.is_winding_consistent and tm.volume > 0
     if require_closed and not closed:
         raise MeshError(
-            f"{label}: mesh is not a closed volume (watertight={tm.is_watertight}, "
-            f"winding consistent={tm.is_winding_consistent}) and could not be repaired; "
-            "mass, centre of mass and seal checks need a closed surface "
-            "(pass require_closed=False with mass_kg to accept an open surface)"
+            f"{label}: mesh is not a closed volume after repair={repair!r}: {result.cause}"
+            f"{_repairs_tried(result.repairs)}; mass, centre of mass and seal checks need a "
+            f"closed surface ({_next_option(repair)})"
         )
     if closed:
         volume = float(tm.volume)
@@ -254,7 +253,23 @@ def create_object(
         stable_poses=poses,
         stable_pose_probabilities=probs,
         source=source,
+        repairs=result.repairs,
     )
+
+
+def _repairs_tried(repairs) -> str:
+    return f" (after: {'; '.join(repairs)})" if repairs else ""
+
+
+def _next_option(repair: str) -> str:
+    if repair == "strict":
+        return "repair='auto' (--repair auto) fills holes and unites parts"
+    if repair == "auto":
+        return (
+            "repair='hull' (--repair hull) accepts its convex hull; require_closed=False with "
+            "mass_kg accepts an open surface"
+        )
+    return "require_closed=False with mass_kg accepts an open surface"
 
 
 def load_object(
@@ -265,6 +280,7 @@ def load_object(
     name: str | None = None,
     require_closed: bool = True,
     compute_poses: bool = True,
+    repair: str = DEFAULT_REPAIR,
 ) -> ObjectModel:
     """Read a mesh file (OBJ, STL, PLY, GLB/GLTF, OFF) into a validated :class:`ObjectModel`.
 
@@ -282,6 +298,11 @@ def load_object(
         Raise :class:`MeshError` if the mesh is not a closed volume after repair.
     compute_poses : bool
         Compute stable poses (fast: they use a decimated convex hull).
+    repair : {"strict", "auto", "hull"}
+        How far the repair ladder of :mod:`suctionkit.repair` may go: ``"strict"`` only
+        lossless clean-up, ``"auto"`` (default) also fills holes and makes the mesh manifold
+        (uniting overlapping parts), ``"hull"`` also falls back to the convex hull. No step
+        ever turns a closed mesh into an open one; the steps taken are in ``repairs``.
 
     Raises
     ------
@@ -292,6 +313,7 @@ def load_object(
     import trimesh
 
     path = Path(path)
+    check_repair_mode(repair)
     if not path.is_file():
         raise MeshError(f"{path}: no such mesh file")
     if path.suffix.lower() not in MESH_SUFFIXES:
@@ -318,6 +340,7 @@ def load_object(
         source=str(path),
         require_closed=require_closed,
         compute_poses=compute_poses,
+        repair=repair,
     )
 
 

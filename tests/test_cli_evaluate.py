@@ -101,7 +101,6 @@ def test_resume_needs_out(capsys):
 
 
 def test_tiny_real_evaluation_end_to_end(capsys, tmp_path):
-    pytest.importorskip("evaluation.objectsets")
     pytest.importorskip("pybullet")
     out = tmp_path / "run"
     argv = ["evaluate", "--object-sets", "basic", "--max-objects", "1", "--trials", "1",
@@ -146,7 +145,7 @@ def test_killed_evaluation_resumes_to_every_trial_exactly_once(tmp_path):
     import sys
     import time
 
-    pytest.importorskip("evaluation.objectsets")
+    pytest.importorskip("pybullet")
     out = tmp_path / "run"
     argv = [sys.executable, "-m", "suctionkit", "evaluate", "--object-sets", "basic",
             "--max-objects", "3", "--trials", "2", "--planners", "centroid,pc3d",

@@ -1,4 +1,4 @@
-"""Bundled object sets, their generator, and the pybullet_data loader."""
+"""Bundled object sets, their generator (``suctionkit.objects``), and the pybullet_data loader."""
 
 from __future__ import annotations
 
@@ -10,22 +10,18 @@ import numpy as np
 import pytest
 import trimesh
 
-from evaluation import generate_objects as gen
-from evaluation.objectsets import (
-    DEFAULT_ROOT,
-    NUM_RANDOM_URDFS,
-    PYBULLET_NAMED,
-    ObjectSet,
-    ObjectSpec,
-    _closed_union,
-    _parse_urdf_spec,
-    _rpy_matrix,
-    available_object_sets,
-    load_object,
-    load_object_set,
-    load_pybullet_objects,
-)
 from suctionkit.errors import MeshError
+from suctionkit.objects import catalog as gen
+from suctionkit.objects.classes import BUNDLED_ROOT as DEFAULT_ROOT
+from suctionkit.objects.primitives import heightfield_solid
+from suctionkit.objects.pybullet import NUM_RANDOM_URDFS, PYBULLET_NAMED, load_pybullet_objects
+from suctionkit.objects.pybullet import create_urdf_spec as _parse_urdf_spec
+from suctionkit.objects.recipes import LIMITS, ObjectRecipe
+from suctionkit.objects.sources import available_object_sets, load_object, load_object_set
+from suctionkit.objects.spec import ObjectSet, ObjectSpec
+from suctionkit.objects.urdf import rpy_matrix as _rpy_matrix
+from suctionkit.objects.writing import generate_objects
+from suctionkit.repair import repair_mesh
 
 MANIFEST = json.loads((DEFAULT_ROOT / "manifest.json").read_text())
 ENTRIES = {e["name"]: e for e in MANIFEST["objects"]}
@@ -50,7 +46,7 @@ SAMPLE = [
 
 
 def _check_graspable(obj, entry):
-    limits = gen.LIMITS
+    limits = LIMITS
     mesh = obj.trimesh
     assert mesh.is_watertight and mesh.is_winding_consistent and mesh.volume > 0
     assert limits.min_mass_kg <= obj.mass_kg <= limits.max_mass_kg
@@ -87,8 +83,8 @@ def test_manifest_entries_are_complete():
         assert isinstance(entry["params"], dict)
         path = DEFAULT_ROOT / entry["file"]
         assert path.suffix == ".obj" and path.is_file(), entry["file"]
-        assert path.stat().st_size < gen.LIMITS.max_file_bytes
-        assert entry["computed"]["num_faces"] <= gen.LIMITS.max_faces
+        assert path.stat().st_size < LIMITS.max_file_bytes
+        assert entry["computed"]["num_faces"] <= LIMITS.max_faces
 
 
 def test_manifest_matches_the_seeded_recipes():
@@ -190,7 +186,7 @@ def test_regenerating_from_manifest_params_reproduces_the_file(name):
 
 
 def test_generate_writes_loadable_meshes_and_manifest(tmp_path):
-    manifest, objects = gen.generate_objects(tmp_path, seed=0, names=["box_small", "torus"])
+    manifest, objects = generate_objects(tmp_path, seed=0, names=["box_small", "torus"])
     assert [e["name"] for e in manifest["objects"]] == ["box_small", "torus"]
     oset = load_object_set("all", root=tmp_path)
     assert oset.names == ("box_small", "torus")
@@ -200,14 +196,63 @@ def test_generate_writes_loadable_meshes_and_manifest(tmp_path):
     assert oset.load("torus").mass_kg == pytest.approx(objects["torus"].mass_kg)
 
 
+@pytest.mark.parametrize("names", [["box_cube", "mug", "bumpy_block", "knurled_cylinder"]])
+def test_seed_0_rebuilds_bundled_meshes_byte_for_byte(tmp_path, names):
+    generate_objects(tmp_path, seed=0, names=names)
+    for name in names:
+        rel = ENTRIES[name]["file"]
+        assert (tmp_path / rel).read_bytes() == (DEFAULT_ROOT / rel).read_bytes(), rel
+
+
+@pytest.mark.slow
+def test_seed_0_rebuilds_every_bundled_file_byte_for_byte(tmp_path):
+    generate_objects(tmp_path, seed=0)
+    stored = sorted(p.relative_to(DEFAULT_ROOT) for p in DEFAULT_ROOT.rglob("*") if p.is_file())
+    written = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*") if p.is_file())
+    assert written == stored
+    for rel in stored:
+        assert (tmp_path / rel).read_bytes() == (DEFAULT_ROOT / rel).read_bytes(), rel
+
+
+def test_variants_are_new_objects_of_the_bundled_families():
+    bundled = {r.name: r for r in gen.build_recipes(np.random.default_rng(0))}
+    a = gen.build_variant_recipes(seed=7, count=6)
+    assert [r.name for r in a] == [r.name for r in gen.build_variant_recipes(seed=7, count=6)]
+    assert [r.params for r in a] == [r.params for r in gen.build_variant_recipes(7, 6)]
+    assert [r.object_class for r in a] == ["basic", "typical", "adversarial"] * 2
+    assert len({r.name for r in a}) == 6
+    for r in a:
+        family = bundled[r.name.rsplit("_s7_", 1)[0]]
+        assert r.generator == family.generator
+        assert r.params != family.params  # distinct from the bundled object
+    b = gen.build_variant_recipes(seed=8, count=6)
+    assert [r.params for r in a] != [r.params for r in b]
+    only = gen.build_variant_recipes(seed=7, count=3, classes=["adversarial"])
+    assert {r.object_class for r in only} == {"adversarial"}
+    with pytest.raises(ValueError, match="did you mean 'typical'"):
+        gen.build_variant_recipes(seed=7, count=3, classes=["typcal"])
+    with pytest.raises(ValueError, match="count=0"):
+        gen.build_variant_recipes(seed=7, count=0)
+
+
+def test_generated_variants_load_within_the_limits(tmp_path):
+    manifest, objects = generate_objects(tmp_path, seed=3, count=3)
+    oset = load_object_set("all", root=tmp_path)
+    assert len(oset) == 3 and manifest["seed"] == 3
+    assert not set(oset.names) & set(ENTRIES)
+    entries = {e["name"]: e for e in manifest["objects"]}
+    for spec in oset:
+        _check_graspable(oset.load(spec.name), entries[spec.name])
+
+
 def test_generator_refuses_broken_or_ungraspable_meshes():
     box = trimesh.creation.box((0.05, 0.05, 0.05))
-    recipe = gen.ObjectRecipe("cube", "basic", "create_box_solid", {}, density_kg_m3=1000.0)
+    recipe = ObjectRecipe("cube", "basic", "create_box_solid", {}, density_kg_m3=1000.0)
     gen.check_object(box, recipe)  # 125 g, 5 cm: fine
     open_box = trimesh.Trimesh(box.vertices, box.faces[:-1], process=False)
     with pytest.raises(MeshError, match="basic/cube.*not a closed"):
         gen.check_object(open_box, recipe)
-    heavy = gen.ObjectRecipe("brick", "basic", "create_box_solid", {}, density_kg_m3=8000.0)
+    heavy = ObjectRecipe("brick", "basic", "create_box_solid", {}, density_kg_m3=8000.0)
     with pytest.raises(MeshError, match="mass 1.000 kg"):
         gen.check_object(box, heavy)
     huge = trimesh.creation.box((0.4, 0.05, 0.01))
@@ -222,7 +267,7 @@ def test_heightfield_solid_is_closed_with_the_integrated_volume():
     y = np.linspace(0.0, 0.02, 5)
     gx, _ = np.meshgrid(x, y, indexing="ij")
     z_top = 0.01 + 0.1 * gx  # a plane: the grid triangulates it exactly
-    mesh = gen._heightfield_solid(x, y, z_top, np.full_like(z_top, 0.002))
+    mesh = heightfield_solid(x, y, z_top, np.full_like(z_top, 0.002))
     assert mesh.is_volume
     # Mean thickness over the rectangle: 0.01 + 0.1 * 0.02 - 0.002.
     assert mesh.volume == pytest.approx(0.04 * 0.02 * (0.01 + 0.002 - 0.002), rel=1e-9)
@@ -301,9 +346,13 @@ def test_pybullet_random_urdfs_have_their_scale(name):
 
 
 def test_pybullet_origin_rotation_is_applied():
-    """lego.urdf's collision box (0.032, 0.023, 0.032) has rpy = (pi/2, 0, 0)."""
+    """lego.urdf's brick (about 0.032 x 0.023 x 0.032 with its studs) has rpy = (pi/2, 0, 0).
+
+    Its visual mesh has a hole and unmerged edges that the repair ladder closes (it used to
+    fall back to the collision box)."""
     lego = load_object("pybullet/lego")
-    np.testing.assert_allclose(np.sort(lego.extents), [0.023, 0.032, 0.032], atol=1e-4)
+    assert any("filled holes" in r for r in lego.repairs)
+    np.testing.assert_allclose(np.sort(lego.extents), [0.023, 0.032, 0.032], atol=5e-4)
     np.testing.assert_allclose(lego.extents[2], 0.023, atol=1e-4)
 
 
@@ -335,8 +384,8 @@ def test_multi_part_obj_is_merged_by_a_union(tmp_path):
     a = trimesh.creation.box((1.0, 1.0, 1.0))
     b = trimesh.creation.box((1.0, 1.0, 1.0))
     b.apply_translation((0.5, 0.0, 0.0))
-    union = _closed_union([a, b])
-    assert union.is_volume and union.volume == pytest.approx(1.5)
+    union = repair_mesh(trimesh.util.concatenate([a, b]), "auto")
+    assert union.closed and union.mesh.volume == pytest.approx(1.5)
 
     trimesh.util.concatenate([a, b]).export(tmp_path / "two.obj")
     urdf = _write_urdf(tmp_path, "two.obj", scale="0.02 0.04 0.06", xyz="0.1 0 0")
@@ -357,7 +406,7 @@ def test_open_meshes_are_skipped_with_a_warning(tmp_path, caplog):
     good = load_object_set("basic").spec("box_cube")
     with pytest.raises(MeshError, match="closed volume"):
         load_object(bad)
-    with caplog.at_level(logging.WARNING, logger="evaluation.objectsets"):
+    with caplog.at_level(logging.WARNING, logger="suctionkit.objects"):
         loaded = ObjectSet("mixed", (good, bad)).load_all(skip_invalid=True)
     assert [o.name for o in loaded] == ["box_cube"]
     assert "open_thing" in caplog.text
@@ -381,7 +430,7 @@ def test_every_named_pybullet_object_loads_as_a_closed_volume():
 
 @pytest.mark.slow
 def test_nearly_all_random_urdfs_load_and_the_rest_are_skipped_with_a_warning(caplog):
-    with caplog.at_level(logging.WARNING, logger="evaluation.objectsets"):
+    with caplog.at_level(logging.WARNING, logger="suctionkit.objects"):
         valid = load_pybullet_objects(validate=True)
     skipped = NUM_RANDOM_URDFS + len(PYBULLET_NAMED) - len(valid)
     assert len(valid) >= 980

@@ -543,8 +543,8 @@ def test_every_bundled_object_settles_and_is_judged():
 
     Slow on a fresh cache: the adversarial meshes' decompositions take about 2.5 minutes once.
     """
-    from evaluation.objectsets import load_object, load_object_set
     from evaluation.sim import SimWorld, TrialReason
+    from suctionkit.objects import load_object, load_object_set
 
     reasons = {r.value for r in TrialReason}
     for set_name in ("basic", "typical", "adversarial"):

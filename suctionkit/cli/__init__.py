@@ -18,6 +18,7 @@ COMMANDS = {
     "planners": ("suctionkit.cli.planners", "list the registered grasp planners"),
     "plan": ("suctionkit.cli.plan", "plan a suction grasp on a depth image"),
     "inspect": ("suctionkit.cli.inspect", "open the browser inspector (viser)"),
+    "objects": ("suctionkit.cli.objects", "generate, list and show object sets"),
 }
 
 

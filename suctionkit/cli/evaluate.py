@@ -77,6 +77,7 @@ def _planner_param(text: str) -> tuple[str, str, object]:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from evaluation.config import DEFAULT_OBJECT_SETS, DEFAULT_TRIALS
+    from suctionkit.cli.objectargs import add_objects_argument, add_repair_argument
 
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
     parser.description = __doc__
@@ -90,6 +91,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help=f"object sets (basic, typical, adversarial, pybullet); default "
         f"{','.join(DEFAULT_OBJECT_SETS)}",
     )
+    add_objects_argument(parser)
+    add_repair_argument(parser, default=None)
     parser.add_argument(
         "--planners",
         type=_names,
@@ -203,8 +206,12 @@ def resolve_config(args: argparse.Namespace):
     planner_names, model_planners = _resolve_planners(args.planners, protocols, saved)
     base = saved or EvaluationConfig()
     changes = {"protocols": protocols, "planners": planner_names, "model_planners": model_planners}
+    object_sets = args.object_sets
+    if args.objects:
+        object_sets = (*(object_sets or ()), *args.objects)
     for field, value in (
-        ("object_sets", args.object_sets),
+        ("object_sets", object_sets),
+        ("repair", args.repair),
         ("trials", args.trials),
         ("seed", args.seed),
         ("max_objects", args.max_objects),
@@ -229,6 +236,18 @@ def resolve_config(args: argparse.Namespace):
         changes["planner_params"] = params
     data = {**base.to_dict(), **changes}
     return EvaluationConfig.from_dict(data)
+
+
+def _skipped_files(config) -> list[tuple[str, str]]:
+    """``[(file, reason)]`` of the mesh files the run's object folders could not load."""
+    from suctionkit.objects import load_object_set
+    from suctionkit.objects.folder import is_object_folder
+
+    skipped = []
+    for name in config.object_sets:
+        if is_object_folder(name):
+            skipped += load_object_set(name, repair=config.repair).skipped
+    return skipped
 
 
 def _resolve_planners(requested, protocols, saved):
@@ -278,7 +297,8 @@ def run(args: argparse.Namespace) -> int:
                 progress=not args.no_progress,
             )
         elapsed = time.perf_counter() - start
-        results = write_report(records, args.out, config.to_dict())
+        skipped = _skipped_files(config)
+        results = write_report(records, args.out, {**config.to_dict(), "skipped_objects": skipped})
     except KeyboardInterrupt:
         print(
             f"\ninterrupted; the finished trials are saved. Continue with:\n"
@@ -292,6 +312,8 @@ def run(args: argparse.Namespace) -> int:
     for protocol in config.protocols:
         print(f"\n{protocol} protocol")
         print(format_results_table(results, protocol))
+    for file, reason in skipped:
+        print(f"skipped {file}: {reason}", file=sys.stderr)
     print(
         f"\n{len(records)} trials in the run ({elapsed:.0f} s this time). "
         f"Report: {args.out / 'report.md'}, metrics: {args.out / 'results.json'}"

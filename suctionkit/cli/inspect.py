@@ -8,6 +8,7 @@ Examples
     suctionkit inspect path/to/part.obj --planner pc3d
     suctionkit inspect --run runs/eval                 # step through an evaluation's trials
     suctionkit inspect runs/eval#12                    # ... starting at trial 12
+    suctionkit inspect --objects my_meshes mug         # an object of your own folder
 """
 
 from __future__ import annotations
@@ -24,6 +25,8 @@ log = logging.getLogger(__name__)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from suctionkit.cli.objectargs import add_objects_argument, add_repair_argument
+
     parser.add_argument(
         "source",
         nargs="?",
@@ -32,6 +35,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "'box_cube'), or an evaluation run folder, optionally with '#TRIAL'; with --run, a "
         "trial index or an object name to start at",
     )
+    add_objects_argument(parser, repeatable=False)
+    add_repair_argument(parser)
     parser.add_argument("--planner", metavar="NAME", help="initial planner (see `planners`)")
     parser.add_argument("--port", type=int, default=8080, help="TCP port (default 8080)")
     parser.add_argument(
@@ -99,9 +104,19 @@ def create_inspector(args: argparse.Namespace):
             run_config=config,
             **common,
         )
+    repair = getattr(args, "repair", "auto")
+    if getattr(args, "objects", None):
+        from suctionkit.objects import load_object_set
+
+        folder = load_object_set(args.objects, repair=repair)
+        name = args.source or folder.names[0]
+        log.info("%s: %d objects; showing %s", args.objects, len(folder), name)
+        return Inspector(folder.load(name), **common)
     if args.source is None:
-        raise ConfigError("give MESH_OR_SCENE (a mesh file, object name or run folder) or --run")
-    return Inspector(resolve_object(args.source), **common)
+        raise ConfigError(
+            "give MESH_OR_SCENE (a mesh file, object name or run folder), --run, or --objects DIR"
+        )
+    return Inspector(resolve_object(args.source, repair=repair), **common)
 
 
 def run(args: argparse.Namespace, stop: threading.Event | None = None) -> int:

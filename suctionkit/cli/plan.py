@@ -24,6 +24,8 @@ log = logging.getLogger(__name__)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from suctionkit.cli.objectargs import add_repair_argument
+
     parser.add_argument(
         "--planner", required=True, help="registered name (see `suctionkit planners`)"
     )
@@ -44,6 +46,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--mesh", type=Path, help="object mesh, for known-model planners")
     parser.add_argument("--pose", type=Path, help="T_world_object (4x4 JSON or .npy), with --mesh")
     parser.add_argument("--mesh-scale", type=float, default=1.0, help="scale mesh units to metres")
+    add_repair_argument(parser)
     parser.add_argument("--num-candidates", type=int, help="candidates to sample and score")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     parser.add_argument("--top", type=int, default=5, help="best candidates to report (default 5)")
@@ -168,7 +171,7 @@ def run(args) -> int:
         if args.mesh is not None:
             from suctionkit.mesh import load_object
 
-            obj = load_object(args.mesh, scale=args.mesh_scale)
+            obj = load_object(args.mesh, scale=args.mesh_scale, repair=args.repair)
             T_world_object = load_transform(args.pose, "T_world_object")
         obs = Observation(depth, object_model=obj, T_world_object=T_world_object)
         start = time.perf_counter()

@@ -2,7 +2,7 @@
 
 Evaluation runs are read with the evaluation package's own reader
 (``evaluation.runner.load_trial_records``); fixture objects come from
-``evaluation.objectsets``. Both are imported only when used.
+``suctionkit.objects``. Both are imported only when used.
 """
 
 from __future__ import annotations
@@ -158,7 +158,7 @@ def load_run(run_dir: str | Path) -> tuple[dict, list[TrialRecord]]:
     return config, [TrialRecord.from_dict(r, i) for i, r in enumerate(records)]
 
 
-def resolve_object(spec: str):
+def resolve_object(spec: str, repair: str = "auto"):
     """A mesh file, or a bundled object by name (``"basic/box_cube"``, ``"mug"``), as an
     ``ObjectModel``.
 
@@ -169,16 +169,19 @@ def resolve_object(spec: str):
     ConfigError
         Neither a mesh file nor a known object (the message suggests close names).
     """
-    from evaluation.objectsets import load_object as load_fixture_object
+    from suctionkit.objects import load_object as load_fixture_object
 
     path = Path(spec)
     if path.suffix.lower() in MESH_SUFFIXES or path.is_file():
-        return load_object(path)
-    return load_fixture_object(spec)
+        return load_object(path, repair=repair)
+    return load_fixture_object(spec, repair=repair)
 
 
 def load_trial_object(object_set: str, name: str):
-    """The object a trial names (cached by ``evaluation.objectsets``)."""
-    from evaluation.objectsets import load_object as load_fixture_object
+    """The object a trial names (cached by ``suctionkit.objects``)."""
+    from suctionkit.objects import load_object as load_fixture_object
+    from suctionkit.objects import load_object_set
 
-    return load_fixture_object(f"{object_set}/{name}" if object_set else name)
+    if object_set:
+        return load_object_set(object_set).load(name)
+    return load_fixture_object(name)

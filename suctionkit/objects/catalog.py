@@ -1,0 +1,261 @@
+"""The catalogue of object families: every generator by name, the bundled recipes (seed 0),
+and new objects of the same families for training and validation.
+
+``build_recipes(default_rng(0))`` lists the bundled objects of ``fixtures/objects`` (the test
+set). :func:`build_variant_recipes` draws new objects of the same families with other seeds,
+distinct from the bundled ones, for dataset generation and tuning.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from suctionkit.errors import ConfigError, MeshError, did_you_mean
+from suctionkit.objects import adversarial, basic, typical
+from suctionkit.objects.classes import OBJECT_CLASSES
+from suctionkit.objects.primitives import trimesh_module
+from suctionkit.objects.recipes import LIMITS, Limits, ObjectRecipe, mm
+
+GENERATOR_VERSION = "1.0"
+"""Bumped whenever a generator function or the recipe list changes the written meshes."""
+
+GENERATORS: dict[str, Callable] = {
+    f.__name__: f for module in (basic, typical, adversarial) for f in module.GENERATORS
+}
+"""Generator functions by name, as recorded in the manifest's ``generator`` field."""
+
+BASIC_JITTER = (0.92, 1.08)
+"""Range of the factor the Basic solids' dimensions are jittered by in the bundled recipes."""
+VARIANT_SCALE = (0.8, 1.2)
+"""Range of the uniform scale of a variant (every length of a recipe, so shapes stay valid)."""
+VARIANT_MIN_SCALE_CHANGE = 0.03
+"""A variant's scale differs from 1 by at least this, so no variant repeats a bundled object."""
+VARIANT_DENSITY = (0.85, 1.15)
+"""Range of the factor a variant's density (or mass) is multiplied by."""
+VARIANT_ATTEMPTS = 20
+"""Draws tried per variant before its family is reported as unable to fit the limits."""
+
+
+def build_recipes(rng: np.random.Generator) -> list[ObjectRecipe]:
+    """The bundled objects, with parameters drawn from ``rng`` where they vary.
+
+    Basic solids' dimensions are jittered by +-8 % about their nominal sizes; random surfaces get
+    an integer seed. Everything else is fixed. The classes draw from ``rng`` in the order Basic,
+    Typical, Adversarial.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    list of ObjectRecipe
+    """
+
+    def jitter(dims):
+        return mm(np.asarray(dims) * rng.uniform(*BASIC_JITTER, size=np.shape(dims)))
+
+    recipes: list[ObjectRecipe] = []
+
+    def add(name, cls, generator, density=None, mass=None, **params):
+        recipes.append(ObjectRecipe(name, cls, generator, params, density, mass))
+
+    basic.add_recipes(add, jitter, rng)
+    typical.add_recipes(add, jitter, rng)
+    adversarial.add_recipes(add, jitter, rng)
+    return recipes
+
+
+def _scale_lengths(params: dict, scale: float, rng: np.random.Generator) -> dict:
+    """A copy of generator parameters with every length (``*_m``) scaled and seeds redrawn."""
+    out = copy.deepcopy(params)
+    for key, value in params.items():
+        if key.endswith("_m") or key == "profile_rz" or key == "blocks":
+            out[key] = _scale_nested(value, scale)
+        elif key == "seed":
+            out[key] = int(rng.integers(2**31))
+    return out
+
+
+def _scale_nested(value, scale: float):
+    if isinstance(value, dict):
+        return {k: _scale_nested(v, scale) if k.endswith("_m") else v for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_scale_nested(v, scale) for v in value]
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return round(float(value) * scale, 5)
+    return value
+
+
+def build_variant_recipes(
+    seed: int,
+    count: int,
+    classes: Sequence[str] = OBJECT_CLASSES,
+    limits: Limits = LIMITS,
+) -> list[ObjectRecipe]:
+    """New objects of the bundled families, distinct from the bundled ones.
+
+    Variant ``i`` takes the family (generator and parameters) of a bundled recipe of the chosen
+    classes, in turn, and scales all its lengths by one factor in :data:`VARIANT_SCALE` (at
+    least :data:`VARIANT_MIN_SCALE_CHANGE` away from 1), multiplies its density or mass by a
+    factor in :data:`VARIANT_DENSITY` and redraws the seeds of random surfaces. A draw whose
+    mesh falls outside ``limits`` is drawn again (at most :data:`VARIANT_ATTEMPTS` times).
+
+    Parameters
+    ----------
+    seed : int
+        Seeds every draw; the same seed gives the same recipes. Use seeds other than 0 (the
+        bundled test set) for training and validation objects.
+    count : int
+        Number of objects, spread over the classes in turn.
+    classes : sequence of str
+        Any of :data:`~suctionkit.objects.classes.OBJECT_CLASSES`.
+    limits : Limits
+
+    Returns
+    -------
+    list of ObjectRecipe
+        Named ``<family object>_s<seed>_<i>`` (e.g. ``mug_s7_0003``), unique.
+
+    Raises
+    ------
+    ConfigError
+        A bad ``count`` or unknown class.
+    MeshError
+        A family could not be drawn within ``limits``.
+    """
+    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
+        raise ConfigError(f"count={count!r} must be a positive integer")
+    classes = list(dict.fromkeys(classes))
+    for cls in classes:
+        if cls not in OBJECT_CLASSES:
+            raise ConfigError(
+                f"class {cls!r} is unknown{did_you_mean(cls, OBJECT_CLASSES)} "
+                f"(known: {list(OBJECT_CLASSES)})"
+            )
+    rng = np.random.default_rng([int(seed), 1])  # stream 1: never the bundled (seed 0) draws
+    families = {
+        cls: [r for r in build_recipes(np.random.default_rng(seed)) if r.object_class == cls]
+        for cls in classes
+    }
+    order = {cls: rng.permutation(len(families[cls])) for cls in classes}
+    recipes = []
+    for i in range(int(count)):
+        cls = classes[i % len(classes)]
+        j = i // len(classes)
+        base = families[cls][order[cls][j % len(families[cls])]]
+        recipes.append(_draw_variant(base, f"{base.name}_s{seed}_{i:04d}", rng, limits))
+    return recipes
+
+
+def _draw_variant(base: ObjectRecipe, name: str, rng, limits: Limits) -> ObjectRecipe:
+    reasons = []
+    for _ in range(VARIANT_ATTEMPTS):
+        scale = 1.0
+        while abs(scale - 1.0) < VARIANT_MIN_SCALE_CHANGE:
+            scale = float(rng.uniform(*VARIANT_SCALE))
+        factor = float(rng.uniform(*VARIANT_DENSITY))
+        recipe = ObjectRecipe(
+            name,
+            base.object_class,
+            base.generator,
+            _scale_lengths(base.params, scale, rng),
+            None if base.density_kg_m3 is None else round(base.density_kg_m3 * factor, 1),
+            None if base.mass_kg is None else round(base.mass_kg * factor * scale**3, 4),
+        )
+        try:
+            check_object(create_mesh(recipe.generator, recipe.params), recipe, limits)
+        except (MeshError, ValueError) as exc:
+            reasons.append(str(exc))
+            continue
+        return recipe
+    raise MeshError(
+        f"{name}: no draw of family {base.name!r} fits the limits in {VARIANT_ATTEMPTS} "
+        f"attempts (last: {reasons[-1]})"
+    )
+
+
+def create_mesh(generator: str, params: dict):
+    """Build one object's mesh from its manifest entry, with its centre of mass at the origin.
+
+    Parameters
+    ----------
+    generator : str
+        A key of :data:`GENERATORS`.
+    params : dict
+        Keyword arguments of that generator, exactly as recorded in the manifest.
+
+    Returns
+    -------
+    trimesh.Trimesh
+        Closed, outward-oriented, in metres, translated so that its volume centroid is at the
+        origin.
+    """
+    trimesh = trimesh_module()
+    if generator not in GENERATORS:
+        raise MeshError(f"generator={generator!r} is unknown; known: {sorted(GENERATORS)}")
+    mesh = GENERATORS[generator](**params)
+    mesh = trimesh.Trimesh(mesh.vertices, mesh.faces, process=True)
+    trimesh.repair.fix_normals(mesh)
+    if mesh.is_volume:
+        mesh.apply_translation(-mesh.center_mass)
+    return mesh
+
+
+def check_object(mesh, recipe: ObjectRecipe, limits: Limits = LIMITS):
+    """Validate a generated mesh as suctionkit will load it; raise :class:`MeshError` if not.
+
+    Parameters
+    ----------
+    mesh : trimesh.Trimesh
+        From :func:`create_mesh`.
+    recipe : ObjectRecipe
+        Supplies the name (for messages), the class, and the mass or density.
+    limits : Limits
+        Closed volume, face count, largest and smallest extent, mass, and the centre of mass
+        at the origin are checked.
+
+    Returns
+    -------
+    ObjectModel
+        The mesh as :func:`suctionkit.mesh.create_object` builds it, with the recipe's mass.
+    """
+    from suctionkit.mesh import create_object
+
+    label = f"{recipe.object_class}/{recipe.name}"
+    if not (mesh.is_watertight and mesh.is_winding_consistent and mesh.volume > 0):
+        raise MeshError(
+            f"{label}: generated mesh is not a closed outward volume (watertight="
+            f"{mesh.is_watertight}, winding consistent={mesh.is_winding_consistent}, "
+            f"volume={mesh.volume:.3g})"
+        )
+    if len(mesh.faces) > limits.max_faces:
+        raise MeshError(f"{label}: {len(mesh.faces)} faces; at most {limits.max_faces} accepted")
+    obj = create_object(
+        mesh,
+        name=recipe.name,
+        mass_kg=recipe.mass_kg,
+        density_kg_m3=recipe.density_kg_m3,
+        compute_poses=True,
+    )
+    extents = np.sort(obj.extents)
+    if not limits.min_extent_m <= extents[-1] <= limits.max_extent_m:
+        raise MeshError(
+            f"{label}: largest extent {extents[-1]:.4f} m is outside "
+            f"[{limits.min_extent_m}, {limits.max_extent_m}] m"
+        )
+    if extents[0] < limits.min_thickness_m:
+        raise MeshError(
+            f"{label}: smallest extent {extents[0]:.4f} m is below {limits.min_thickness_m} m"
+        )
+    if not limits.min_mass_kg <= obj.mass_kg <= limits.max_mass_kg:
+        raise MeshError(
+            f"{label}: mass {obj.mass_kg:.3f} kg is outside "
+            f"[{limits.min_mass_kg}, {limits.max_mass_kg}] kg"
+        )
+    if np.linalg.norm(obj.center_of_mass) > 1e-6:
+        raise MeshError(f"{label}: centre of mass {obj.center_of_mass} is not at the origin")
+    return obj
