@@ -2,7 +2,8 @@
 
 Objects: the 10 x 10 x 5 cm box (12 faces), an icosphere of radius 4 cm with 5 subdivisions
 (20,480 faces), and a 10 x 10 x 1 cm plate drilled with nine 3 mm holes (not convex, so sealed
-grasps also cast the seal's hole lattice). 1,000 grasps are sampled uniformly on each surface (head-on, inward normal).
+grasps also cast the seal's hole lattice). 1,000 grasps are sampled uniformly on each surface
+(head-on, inward normal).
 Each timing is the best of ``--repeats`` runs (the CPU is shared; the best run is the least
 disturbed one). The reference QP (clarabel, one solve per grasp) runs on a subsample and its
 rate is extrapolated; the fast/QP ratio compares wrench-only rates on the same grasps.

@@ -27,17 +27,16 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__)
 
 import numpy as np  # noqa: E402
 
+from evaluation.backend import SimulationBackend  # noqa: E402
 from evaluation.config import EvaluationConfig  # noqa: E402
-from evaluation.runner import (  # noqa: E402
+from evaluation.runner import list_objects, run_evaluation  # noqa: E402
+from evaluation.scenes import (  # noqa: E402
     STREAM_CAMERA,
     STREAM_NOISE,
     STREAM_PLAN,
     STREAM_SETTLE,
-    SimulationBackend,
     compute_stable_hash,
     derive_rng,
-    list_objects,
-    run_evaluation,
 )
 
 RESULTS = Path(__file__).resolve().parent / "results" / "evaluate.json"

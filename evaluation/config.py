@@ -13,6 +13,12 @@ from evaluation.sim.judge import JudgeConfig
 from suctionkit.config import ConfigMixin
 from suctionkit.errors import ConfigError
 from suctionkit.noise import DepthNoise
+from suctionkit.sensor import (  # noqa: F401 - the presets, re-exported for the CLI
+    CARMINE_DEPTH_NOISE,
+    DEFAULT_DEPTH_NOISE_PRESET,
+    DEPTH_NOISE_PRESETS,
+    create_depth_noise,
+)
 
 log = logging.getLogger(__name__)
 
@@ -24,32 +30,11 @@ drawn uniformly from the reachable precomputed grasps and score each metric's pr
 IV, Fig. 8)."""
 
 DEFAULT_OBJECT_SETS = ("basic", "typical", "adversarial")
-CARMINE_DEPTH_NOISE = {"gamma_enabled": False, "gp_sigma_m": 0.002}
-"""A Primesense Carmine 1.09 at 0.5-0.7 m: the paper's correlated Gaussian noise structure with a
-per-pixel standard deviation of 2 mm (structured-light sensors of this class measure about 1-3 mm
-of depth noise at this range), and no multiplicative Gamma term (see ``depth_noise`` below)."""
-DEFAULT_DEPTH_NOISE = CARMINE_DEPTH_NOISE
-"""The evaluation sensor (``--depth-noise carmine``), as overrides of ``DepthNoise()``."""
-DEPTH_NOISE_PRESETS = {
-    "carmine": CARMINE_DEPTH_NOISE,
-    "gp": {"gamma_enabled": False},
-    "paper": {},
-    "none": {"gamma_enabled": False, "gp_enabled": False},
-}
-"""Named sensor models: ``carmine`` (default; 2 mm correlated noise), ``gp`` (the paper's 5 mm
-correlated noise without its Gamma term), ``paper`` (the full training model of Appendix V:
-Gamma(1000, 0.001) times the depth plus 5 mm correlated noise), ``none``."""
+DEFAULT_DEPTH_NOISE = DEPTH_NOISE_PRESETS[DEFAULT_DEPTH_NOISE_PRESET]
+"""The evaluation sensor (``--depth-noise carmine``), as overrides of ``DepthNoise()``; the
+presets live with the sensor (:mod:`suctionkit.sensor`)."""
 DEFAULT_TRIALS = 3
 """Default trials per object (novel) or per object and stable pose (known-model protocols)."""
-
-
-def create_depth_noise(preset: str) -> DepthNoise:
-    """The sensor model of a named preset (:data:`DEPTH_NOISE_PRESETS`)."""
-    if preset not in DEPTH_NOISE_PRESETS:
-        raise ConfigError(
-            f"depth noise preset {preset!r} is unknown; choose from {sorted(DEPTH_NOISE_PRESETS)}"
-        )
-    return DepthNoise(**DEPTH_NOISE_PRESETS[preset])
 
 
 @dataclass(frozen=True)

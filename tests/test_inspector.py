@@ -239,16 +239,16 @@ def test_drawn_springs_reproduce_the_contact_models_stretches_on_a_curved_surfac
 def make_trial_record(obj, planner="planarity_centroid", seed=7, trial=3, success=True):
     """A record as the evaluation runner writes it, planned on the trial's own scene."""
     import planners
-    from evaluation.runner import (
+    from evaluation.backend import SimulationBackend
+    from evaluation.records import make_record
+    from evaluation.scenes import (
         STREAM_CAMERA,
         STREAM_NOISE,
         STREAM_PLAN,
-        SimulationBackend,
         TrialScene,
         TrialUnit,
         compute_stable_hash,
         derive_rng,
-        make_record,
     )
 
     name = obj.name
@@ -425,5 +425,40 @@ def test_a_run_trial_reopens_with_its_own_image_candidates_and_grasp(tmp_path, m
         assert "failed: `RuntimeError: weights missing`" in inspector.gui_plan_text.content
         assert inspector.gui_seal_text.content == "No candidates to inspect."
         assert inspector.server.scene.get_handle_by_name("/selected/springs") is None
+    finally:
+        inspector.close()
+
+
+def test_cup_radius_slider_replans_with_that_cup(monkeypatch):
+    """The slider's cup reaches the planner (same randomness, so only the cup changes), and
+    the selected grasp's seal is seated with it."""
+    import planners
+    from suctionkit.inspector.app import Inspector
+    from suctionkit.mesh import create_box
+
+    given = []
+    real = planners.create
+
+    def spy(name, **params):
+        given.append(params.get("cup"))
+        return real(name, **params)
+
+    monkeypatch.setattr(planners, "create", spy)
+    box = create_box((0.07, 0.05, 0.03), mass_kg=0.2, name="box_cube")
+    inspector = Inspector(box, planner="planarity_centroid", port=0, seed=5)
+    try:
+        first = inspector.candidates
+        given.clear()
+        inspector.gui_radius.value = 12.0
+        assert inspector.cup.radius_m == pytest.approx(0.012)
+        assert any(c is not None and c.radius_m == pytest.approx(0.012) for c in given)
+        assert inspector.candidates is not first
+        assert inspector.seal is not None
+        seal = inspector.seal
+        ring = np.linalg.norm(seal.perimeter[0] - seal.contact_points[0], axis=1)
+        assert np.median(ring) == pytest.approx(0.012, rel=0.05)
+        inspector.gui_radius.value = 7.5  # back to the first cup: the first plan again
+        np.testing.assert_allclose(inspector.candidates.grasps.points, first.grasps.points)
+        np.testing.assert_allclose(inspector.candidates.grasps.qualities, first.grasps.qualities)
     finally:
         inspector.close()

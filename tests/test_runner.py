@@ -13,16 +13,16 @@ import pytest
 
 from evaluation.config import EvaluationConfig
 from evaluation.protocols import compute_reachable, sample_stable_pose
-from evaluation.runner import (
+from evaluation.records import (
     CONFIG_FILE,
     TRIALS_FILE,
     ResumeError,
     RunError,
-    derive_rng,
     load_trial_records,
     record_key,
-    run_evaluation,
 )
+from evaluation.runner import run_evaluation
+from evaluation.scenes import derive_rng
 from suctionkit.errors import ConfigError
 from suctionkit.geometry import invert_transform, make_transform
 from suctionkit.grasp import SuctionGrasps
@@ -321,8 +321,8 @@ def test_hand_alignment_error_is_planar_and_can_be_turned_off(tmp_path):
 
 
 def test_execution_noise_is_in_config_json_and_reaches_the_judge(tmp_path):
+    from evaluation.backend import SimulationBackend
     from evaluation.config import ExecutionNoise
-    from evaluation.runner import SimulationBackend
 
     config = make_config(object_sets=("basic",), trials=1)
     run_evaluation(config, tmp_path, backend=FakeBackend())
@@ -475,8 +475,8 @@ def test_judge_errors_are_failures_with_their_own_reason(tmp_path):
 def test_simulation_backend_sensor_noise(box):
     """The real renderer behind the backend: 'none' is clean depth; the default keeps the
     correlated noise (sigma 2 mm) but not the Gamma scale, so the median error stays small."""
+    from evaluation.backend import SimulationBackend
     from evaluation.config import DEFAULT_DEPTH_NOISE
-    from evaluation.runner import SimulationBackend
 
     T = make_transform(translation=[0.0, 0.0, 0.025])  # the 5 cm tall box resting on z = 0
     from evaluation.config import create_depth_noise

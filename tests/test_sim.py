@@ -20,7 +20,7 @@ from evaluation.sim import (  # noqa: E402
     TrialOutcome,
     WorldConfig,
     compute_cup_loads,
-    compute_seal,
+    compute_lip_seal,
     compute_trapezoid_profile,
     create_cup_pattern,
     load_convex_decomposition,
@@ -293,7 +293,7 @@ def _seal(tool, rim_xy, inner_xy, rim, inner):
     frame = compute_frames(np.array([[0.0, 0.0, -1.0]]))
     origin = np.array([[0.0, 0.0, 0.1]])
     v = np.array([[0.0, 0.0, -1.0]])
-    return compute_seal(origin, v, rim[None], inner[None], rim_xy, inner_xy, frame, tool)
+    return compute_lip_seal(origin, v, rim[None], inner[None], rim_xy, inner_xy, frame, tool)
 
 
 @pytest.mark.parametrize(

@@ -16,7 +16,7 @@ from evaluation.sim.judge import (
     run_trial,
     simulate_trial,
 )
-from evaluation.sim.tool import SealCheck, SuctionToolConfig, compute_seal, create_cup_pattern
+from evaluation.sim.tool import SealCheck, SuctionToolConfig, compute_lip_seal, create_cup_pattern
 from evaluation.sim.world import (
     SimWorld,
     WorldConfig,
@@ -38,7 +38,7 @@ __all__ = [
     "compute_cache_dir",
     "compute_cup_loads",
     "compute_mass_properties",
-    "compute_seal",
+    "compute_lip_seal",
     "compute_trapezoid_profile",
     "create_cup_pattern",
     "load_convex_decomposition",

@@ -6,7 +6,7 @@ A trial (paper Sec. VII-B: success = lifted and transported to the side of the w
 2. **approach**: an approach more than ``max_approach_angle_deg`` from straight down is
    ``unreachable``; the cup and shaft, swept from a standoff along the approach to the contact,
    must clear the table and the object's exact mesh, else ``collision``.
-3. **seal**: a dense rim and interior of rays decides the seal (:func:`compute_seal`), else
+3. **seal**: a dense rim and interior of rays decides the seal (:func:`compute_lip_seal`), else
    ``no_seal``.
 4. **lift / transport / hold**: the object is attached with a fixed constraint at the contact,
    the tool lifts, moves sideways on a trapezoidal velocity profile and holds still. The
@@ -28,7 +28,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from evaluation.sim.collision import compute_cylinder_min_z, compute_cylinder_penetration
-from evaluation.sim.tool import SuctionToolConfig, compute_seal, create_cup_pattern
+from evaluation.sim.tool import SuctionToolConfig, compute_lip_seal, create_cup_pattern
 from evaluation.sim.world import SimWorld, WorldConfig, pose_to_pq, pq_to_pose
 from suctionkit.config import ConfigMixin
 from suctionkit.errors import ConfigError, GraspError
@@ -440,7 +440,7 @@ def simulate_trial(
         starts = origin + xy @ frame[:, :2].T
         fraction, _ = world.cast_rays(starts, starts + length * v)
         depths = fraction * length
-        seal = compute_seal(
+        seal = compute_lip_seal(
             origin[None],
             v[None],
             depths[None, : len(rim_xy)],

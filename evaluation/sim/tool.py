@@ -215,7 +215,7 @@ class SealCheck:
         return out
 
 
-def compute_seal(
+def compute_lip_seal(
     origins: np.ndarray,
     approaches: np.ndarray,
     rim_depths: np.ndarray,

@@ -194,7 +194,7 @@ def resolve_config(args: argparse.Namespace):
         ExecutionNoise,
         create_depth_noise,
     )
-    from evaluation.runner import CONFIG_FILE
+    from evaluation.records import CONFIG_FILE
 
     saved = None
     if args.resume and args.out is not None and (args.out / CONFIG_FILE).exists():

@@ -1,8 +1,9 @@
 """The browser inspector: one object on a table, what the camera saw, and why a grasp seals.
 
 :class:`Inspector` is a thin front over a ``viser.ViserServer``. It places an object in a
-stable pose on the table, renders the noisy depth image a planner sees (with the evaluation
-harness's own renderer, so it is the image the planners get in a trial), asks a planner for
+stable pose on the table, renders the noisy depth image a planner sees (with
+``suctionkit.sensor.sample_depth_image``, the function the evaluation's trials use, so it is
+the image the planners get in a trial), asks a planner for
 scored candidates and draws them as arrows coloured by quality. At the selected candidate it
 seats the cup with the contact model and draws its perimeter, flexion and cone springs coloured
 by stretch, with a text panel saying why the cup seals or not. The geometry to draw comes from
@@ -22,6 +23,7 @@ Examples
 from __future__ import annotations
 
 import contextlib
+import copy
 import io
 import logging
 import threading
@@ -72,9 +74,8 @@ class InspectorScene:
         ``depth``'s valid pixels deprojected to the world frame.
     cloud_on_object : (P,) bool
         Which cloud points lie on object pixels (the rest are table).
-    backend : evaluation.runner.SimulationBackend
-        The evaluation's sensor and planner services that made ``depth`` and build the
-        planners' observations, so that the inspector shows planners what a trial shows them.
+    noise : DepthNoise
+        The sensor noise that made ``depth`` (the run's, for a trial).
     plan_rng : numpy.random.Generator or None
         The planner randomness that reproduces a recorded trial (None otherwise).
     """
@@ -84,7 +85,7 @@ class InspectorScene:
     depth: object
     cloud_world: np.ndarray
     cloud_on_object: np.ndarray
-    backend: object
+    noise: object
     plan_rng: np.random.Generator | None = None
 
     @property
@@ -126,22 +127,33 @@ class CandidateSet:
         return int(np.flatnonzero(self.order == index)[0])
 
 
-def create_backend(run_config: dict | None = None):
-    """The evaluation's ``SimulationBackend`` for a run's ``config.json`` (defaults without).
+def create_sensor_noise(run_config: dict | None = None):
+    """The sensor noise of a run's ``config.json``, or the evaluation's default sensor
+    (``suctionkit.sensor`` preset ``carmine``) without one.
 
-    A config this version cannot read is reported and replaced by the defaults.
+    A config this version cannot read is reported and replaced by the default.
     """
-    from evaluation.config import EvaluationConfig
-    from evaluation.runner import SimulationBackend
+    from suctionkit.sensor import DEFAULT_DEPTH_NOISE_PRESET, create_depth_noise
 
     if not run_config:
-        return SimulationBackend()
+        return create_depth_noise(DEFAULT_DEPTH_NOISE_PRESET)
+    from evaluation.config import EvaluationConfig  # reading a run
+
     try:
-        config = EvaluationConfig.from_dict(run_config)
+        return EvaluationConfig.from_dict(run_config).depth_noise
     except ConfigError as exc:
         log.warning("run config not understood (%s); using the default sensor", exc)
-        return SimulationBackend()
-    return SimulationBackend.from_config(config)
+        return create_depth_noise(DEFAULT_DEPTH_NOISE_PRESET)
+
+
+def create_observation(scene: InspectorScene, planner):
+    """A planner's view of the scene: the image, plus the model and its pose for known-model
+    planners (as in the evaluation's trials)."""
+    from planners.base import Observation
+
+    if getattr(planner, "requires_model", False):
+        return Observation(scene.depth, object_model=scene.obj, T_world_object=scene.T_world_object)
+    return Observation(scene.depth)
 
 
 def create_inspector_scene(
@@ -149,7 +161,7 @@ def create_inspector_scene(
     camera_rng: np.random.Generator,
     noise_rng: np.random.Generator,
     T_world_object: np.ndarray | None = None,
-    backend=None,
+    noise=None,
     plan_rng: np.random.Generator | None = None,
 ) -> InspectorScene:
     """Place ``obj`` on the table and render the noisy depth image a planner would see.
@@ -162,8 +174,8 @@ def create_inspector_scene(
     T_world_object : (4, 4) float, optional
         Defaults to the object's most probable stable pose with its centre of mass over the
         table centre (where the sampled cameras look).
-    backend : evaluation.runner.SimulationBackend, optional
-        Renderer and sensor noise; defaults to the evaluation's (:func:`create_backend`).
+    noise : DepthNoise, optional
+        The sensor's noise; defaults to the evaluation's (:func:`create_sensor_noise`).
     plan_rng : numpy.random.Generator, optional
         Kept with the scene for the first plan (reproduces a recorded trial).
 
@@ -171,12 +183,17 @@ def create_inspector_scene(
     -------
     InspectorScene
     """
-    backend = create_backend() if backend is None else backend
+    from suctionkit.camera import CameraIntrinsics
+    from suctionkit.sensor import sample_depth_image
+
+    noise = create_sensor_noise() if noise is None else noise
     if T_world_object is None:
         T_world_object = np.array(obj.stable_poses[0], dtype=np.float64)
         T_world_object[:2, 3] -= transform_points(T_world_object, obj.center_of_mass[None])[0, :2]
     T_world_object = np.asarray(T_world_object, dtype=np.float64)
-    depth, _ = backend.render(obj, T_world_object, camera_rng, noise_rng)
+    depth, _ = sample_depth_image(
+        obj, T_world_object, CameraIntrinsics.primesense(), noise, camera_rng, noise_rng
+    )
     valid = depth.valid_mask
     on_object = valid if depth.mask is None else valid & depth.mask
     rows, cols = np.indices(valid.shape)
@@ -189,19 +206,19 @@ def create_inspector_scene(
         depth=depth,
         cloud_world=cloud[keep.reshape(-1)],
         cloud_on_object=on_object[keep],
-        backend=backend,
+        noise=noise,
         plan_rng=plan_rng,
     )
 
 
-def create_trial_scene(trial: TrialRecord, obj, backend=None):
+def create_trial_scene(trial: TrialRecord, obj, noise=None):
     """Rebuild the scene of a recorded trial from its seed (same camera, noise and planner rng).
 
-    ``backend`` must be the run's (:func:`create_backend` of its config) for the image to be
+    ``noise`` must be the run's (:func:`create_sensor_noise` of its config) for the image to be
     the one the planner saw. Known-model protocols record no camera; their scene gets the
     camera the novel protocol would have drawn for that trial, for display only.
     """
-    from evaluation.runner import (
+    from evaluation.scenes import (  # reading a run: its seeding
         STREAM_CAMERA,
         STREAM_NOISE,
         STREAM_PLAN,
@@ -215,7 +232,7 @@ def create_trial_scene(trial: TrialRecord, obj, backend=None):
         derive_rng(seed, name, t, STREAM_CAMERA),
         derive_rng(seed, name, t, STREAM_NOISE),
         T_world_object=trial.T_world_object,
-        backend=backend,
+        noise=noise,
         plan_rng=derive_rng(seed, name, t, STREAM_PLAN, compute_stable_hash(trial.planner)),
     )
     if trial.T_world_camera is not None and not np.allclose(
@@ -259,7 +276,7 @@ def compute_candidates(
 
     try:
         p = planners.create(planner, **(params or {}))
-        obs = scene.backend.observation(scene.depth, scene.obj, scene.T_world_object, p)
+        obs = create_observation(scene, p)
         plan = p.plan(obs, rng=rng)
         candidates, chosen = plan.candidates, plan.grasp
         if candidates.frame != "world":
@@ -408,7 +425,8 @@ class Inspector:
         self._trial: TrialRecord | None = None
         self._load_object = load_object
         self._run_config = dict(run_config or {})
-        self._backend = create_backend(self._run_config)
+        self._noise = create_sensor_noise(self._run_config)
+        self._last_plan_rng: np.random.Generator | None = None
         self._planner_names = names
         self._seal_seed = seed
         self.cup = cup or SuctionCup()
@@ -587,27 +605,41 @@ class Inspector:
         self.scene = None  # the planner dropdown's callback must not plan on the old scene
         if trial.planner in self._planner_names:
             self.gui_planner.value = trial.planner
-        self.scene = create_trial_scene(trial, obj, self._backend)
+        self.scene = create_trial_scene(trial, obj, self._noise)
         self._draw_scene()
         self._replan(True)
 
     def _show_object(self, obj) -> None:
-        self.scene = create_inspector_scene(obj, self._rng, self._rng, backend=self._backend)
+        self.scene = create_inspector_scene(obj, self._rng, self._rng, noise=self._noise)
         self._draw_scene()
         self._replan(True)
 
-    def _replan(self, first: bool) -> None:
+    def _replan(self, first: bool, same_draw: bool = False) -> None:
+        """Plan on the scene with the selected planner and the slider's cup.
+
+        ``first``: the first plan of a trial's own planner reuses the trial's seed (same
+        candidates, the recorded grasp marked chosen). ``same_draw``: repeat the last plan's
+        randomness, so that only the cup changes (the radius slider).
+        """
         if self.scene is None:
             return
         planner = str(self.gui_planner.value)
         trial = self._trial
-        # The first plan of a trial's own planner reuses the trial's seed: same candidates.
         reproduce = first and trial is not None and trial.planner == planner
-        rng = self.scene.plan_rng if reproduce and self.scene.plan_rng is not None else self._rng
-        params = self._run_config.get("planner_params", {}).get(planner, {})
+        if same_draw and self._last_plan_rng is not None:
+            rng = copy.deepcopy(self._last_plan_rng)
+        elif reproduce and self.scene.plan_rng is not None:
+            rng = self.scene.plan_rng
+        else:
+            rng = self._rng
+        self._last_plan_rng = copy.deepcopy(rng)
+        params = dict(self._run_config.get("planner_params", {}).get(planner, {}))
+        if accepts_cup(planner):
+            params["cup"] = self.cup
         recorded = trial.grasp if reproduce else None
         self.candidates = compute_candidates(self.scene, planner, rng, params, recorded)
-        self._seal_seed = int(self._rng.integers(2**31))
+        if not same_draw:
+            self._seal_seed = int(self._rng.integers(2**31))
         n = len(self.candidates)
         self._draw_candidates()
         self.gui_candidate.max = max(n - 1, 1)
@@ -619,8 +651,9 @@ class Inspector:
         self.select(c.rank_of(c.chosen) if c is not None and c.chosen >= 0 else 0)
 
     def _on_radius(self) -> None:
+        """A new cup: re-plan with it (same planner randomness), then re-seat it."""
         self.cup = self.cup.replace(radius_m=float(self.gui_radius.value) * 1e-3)
-        self._update_seal()
+        self._replan(False, same_draw=True)
 
     # ---------------------------------------------------------------------------- drawing
     def _draw_scene(self) -> None:
@@ -811,6 +844,19 @@ class Inspector:
             index = drawing.compute_nearest_to_ray(points, event.ray_origin, event.ray_direction)
             if index >= 0:
                 self.select(self.candidates.rank_of(index))
+
+
+def accepts_cup(planner: str) -> bool:
+    """Whether a registered planner takes a ``cup`` hyperparameter (the seal-based ones)."""
+    import inspect
+
+    import planners
+
+    try:
+        cls = type(planners.create(planner))
+    except Exception:
+        return False
+    return "cup" in inspect.signature(cls.__init__).parameters
 
 
 def compute_clear_view(

@@ -32,7 +32,8 @@ import time
 import numpy as np
 
 from evaluation.config import EvaluationConfig
-from evaluation.runner import (
+from evaluation.records import emit_setup_failure, format_error, judge_grasp
+from evaluation.scenes import (
     STREAM_ALIGN,
     STREAM_CAMERA,
     STREAM_MESH_GRASPS,
@@ -42,9 +43,7 @@ from evaluation.runner import (
     TrialScene,
     TrialUnit,
     derive_rng,
-    emit_setup_failure,
-    format_error,
-    judge_grasp,
+    make_units,
     sample_alignment_error,
 )
 from suctionkit.constants import TOL
@@ -82,6 +81,16 @@ def compute_reachable(grasps_world: SuctionGrasps, max_angle_deg: float) -> np.n
     )
 
 
+def plan_units(
+    protocol: str, config: EvaluationConfig, objects: dict, done: set
+) -> list[TrialUnit]:
+    """One unit per (object, stable pose) with a missing model planner: the pose's ``trials``
+    consecutive trial indices."""
+    return make_units(
+        protocol, config.model_planners, config.num_stable_poses, config.trials, objects, done
+    )
+
+
 def _mesh_grasps(backend, obj, config: EvaluationConfig, unit: TrialUnit) -> SuctionGrasps:
     """The object's precomputed grasps (object frame): the same draw for every pose and both
     known-model protocols, since its stream depends on the object only."""
@@ -89,7 +98,7 @@ def _mesh_grasps(backend, obj, config: EvaluationConfig, unit: TrialUnit) -> Suc
     return backend.sample_mesh_grasps(obj, config.num_mesh_grasps, rng)
 
 
-def run_known_unit(backend, config: EvaluationConfig, unit: TrialUnit, emit) -> None:
+def run_unit(backend, config: EvaluationConfig, unit: TrialUnit, emit) -> None:
     """Run the missing trials of one (object, stable pose) of a known-model protocol.
 
     The planners are given the pose of a hand alignment (the true pose plus
