@@ -1,0 +1,495 @@
+"""Learned planners: a GQ-CNN (paper Sec. VI) with the cross-entropy method, and its dense,
+fully convolutional form (Dex-Net 4.0 FC-GQ-CNN style).
+
+``gqcnn`` / ``gqcnn_adv``
+    The cross-entropy method with the authors' replication settings: 250 seed grasps drawn
+    uniformly over qualifying object pixels (approach = inward image normal, within
+    ``max_approach_angle_deg`` of the optical axis), then 3 iterations of: keep the top 25 % by
+    GQ-CNN quality, fit a Gaussian mixture (scikit-learn, components = 40 % of the elite set,
+    covariance regulariser 0.01) to their pixels, draw 50 pixels from it (those that do not
+    qualify are dropped; the approach is the image normal at the drawn pixel). The plan's
+    candidates are the last iteration's grasps, and the best of them is chosen, as in the
+    authors' policy. Our GMM is fitted on the grasp pixel ``(u, v)``; the approach and depth
+    follow from the image there.
+``fc_gqcnn``
+    One pass of the fully convolutional network per rotation bin scores every window of the
+    object's crop at thumbnail resolution; each candidate (every ``grid_px``-th qualifying
+    object pixel) takes the image features of the window nearest to its thumbnail in the bin
+    nearest to its approach's image direction, and the pose stream uses its own depth and
+    approach angle.
+
+Qualities are the network's success probabilities. ``score`` runs the same computation on
+given grasps (thumbnails from their projected pixels), so it reproduces the plan's qualities.
+Running these planners needs the ``learn`` extra (torch); without it a clear ImportError names it.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import threading
+import warnings
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from planners.base import (
+    Constraint,
+    Observation,
+    Planner,
+    non_negative_int,
+    positive_int,
+    positive_real,
+    real_in,
+)
+from suctionkit.grasp import SuctionGrasps
+
+log = logging.getLogger(__name__)
+
+PIXEL_DECIMALS = 4
+"""Projected grasp pixels are rounded to 1e-4 px (and pose inputs to 1e-7) before they reach
+the network, so that a grasp converted between frames (float rounding ~1e-12) scores exactly as
+before the conversion."""
+POSE_DECIMALS = 7
+BATCH = 1024
+"""Thumbnails per network call."""
+
+
+def _weights_constraint() -> Constraint:
+    return Constraint(
+        lambda v: v is None or isinstance(v, (str, os.PathLike)),
+        "None (the shipped model) or a checkpoint path (NAME.safetensors / NAME.json / NAME)",
+    )
+
+
+_lock = threading.Lock()
+
+
+@lru_cache(maxsize=8)
+def _load_cached(path: str, mtime: float):
+    from suctionkit.learn import fuse_for_inference, load_model
+
+    model, card = load_model(path)
+    return fuse_for_inference(model), card
+
+
+def load_planner_model(weights):
+    """``(fused eval-mode GQCNN, card)`` for a checkpoint path (cached per file version)."""
+    from suctionkit.errors import require
+
+    require("torch", "learn")
+    from suctionkit.learn.checkpoint import checkpoint_paths
+
+    w, _ = checkpoint_paths(weights)
+    mtime = w.stat().st_mtime if w.exists() else -1.0
+    with _lock:
+        return _load_cached(str(Path(weights)), mtime)
+
+
+@dataclass
+class LearnedContext:
+    """Per-observation state shared by sampling and scoring.
+
+    Attributes
+    ----------
+    mask : (H, W) bool
+        Object pixels with valid depth.
+    window : (v0, v1, u0, u1)
+        Image window around the object where normals were estimated.
+    normals : (h, w, 3) float32
+        Camera-frame normals in the window (facing the camera).
+    ok : (h, w) bool
+        Pixels where a candidate may be drawn.
+    """
+
+    mask: np.ndarray
+    window: tuple[int, int, int, int] | None
+    normals: np.ndarray | None
+    ok: np.ndarray | None
+    dense: object | None = None
+
+    @property
+    def is_empty(self) -> bool:
+        return self.ok is None or not self.ok.any()
+
+
+def compute_candidate_field(obs: Observation, max_approach_angle_deg: float, margin_px: int):
+    """Object mask, normals and qualifying pixels in a window around the object."""
+    from planners.pointcloud import compute_object_cloud
+    from suctionkit.candidates import NORMAL_SMOOTHING_PX, compute_candidate_mask
+    from suctionkit.image import compute_normals_from_depth
+
+    cloud = compute_object_cloud(obs)
+    mask = cloud.mask
+    if not mask.any():
+        return LearnedContext(mask, None, None, None)
+    depth = obs.depth
+    H, W = mask.shape
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    pad = int(np.ceil(3 * NORMAL_SMOOTHING_PX)) + 2
+    v0, v1 = max(rows[0] - pad, 0), min(rows[-1] + 1 + pad, H)
+    u0, u1 = max(cols[0] - pad, 0), min(cols[-1] + 1 + pad, W)
+    window = depth.crop(v0, v1, u0, u1)
+    normals = compute_normals_from_depth(
+        window, smoothing_px=NORMAL_SMOOTHING_PX, smoothing_mask=mask[v0:v1, u0:u1]
+    )
+    ok = compute_candidate_mask(
+        window,
+        normals,
+        mask[v0:v1, u0:u1],
+        max_approach_angle_deg,
+        int(margin_px),
+        offset_px=(u0, v0),
+        full_shape=(H, W),
+    )
+    return LearnedContext(mask, (v0, v1, u0, u1), normals, ok)
+
+
+def grasps_at_pixels(obs: Observation, ctx: LearnedContext, rows, cols) -> SuctionGrasps:
+    """Camera-frame grasps at window pixels ``(rows, cols)``: deprojected depth, approach =
+    -normal."""
+    v0, _, u0, _ = ctx.window
+    rows = np.asarray(rows, dtype=np.int64)
+    cols = np.asarray(cols, dtype=np.int64)
+    pixels = np.stack([cols + u0, rows + v0], axis=1).astype(np.float64)
+    z = obs.depth.depth_m[rows + v0, cols + u0].astype(np.float64)
+    points = obs.intrinsics.deproject(pixels, z)
+    approaches = -ctx.normals[rows, cols].astype(np.float64)
+    approaches /= np.linalg.norm(approaches, axis=1, keepdims=True)
+    return SuctionGrasps(points, approaches, frame="camera", pixels=pixels)
+
+
+def network_inputs(obs: Observation, grasps: SuctionGrasps, crop_px: int, out_px: int):
+    """Thumbnails (N, out, out) and pose inputs (N, 2) of camera-frame grasps, from their
+    projected pixels (rounded, see :data:`PIXEL_DECIMALS`)."""
+    from suctionkit.thumbnail import compute_pose_features, compute_thumbnails
+
+    pixels = np.round(obs.intrinsics.project(grasps.points), PIXEL_DECIMALS)
+    at = SuctionGrasps(grasps.points, grasps.approaches, "camera", pixels=pixels)
+    thumbs = compute_thumbnails(obs.depth, at, crop_px=crop_px, out_px=out_px)
+    poses = np.round(compute_pose_features(at).astype(np.float64), POSE_DECIMALS)
+    return thumbs, poses.astype(np.float32)
+
+
+def predict_qualities(model, thumbs: np.ndarray, poses: np.ndarray) -> np.ndarray:
+    """Success probabilities (N,) float64, in batches of :data:`BATCH`."""
+    import torch
+
+    out = np.zeros(len(thumbs))
+    with torch.inference_mode():
+        for s in range(0, len(thumbs), BATCH):
+            x = torch.from_numpy(np.ascontiguousarray(thumbs[s : s + BATCH])).unsqueeze(1)
+            p = torch.from_numpy(np.ascontiguousarray(poses[s : s + BATCH]))
+            out[s : s + BATCH] = model.predict(x, p).double().numpy()
+    return out
+
+
+class LearnedPlanner(Planner):
+    """Shared machinery of the GQ-CNN planners (not registered itself)."""
+
+    default_weights = "gqcnn-dn3"
+    _parameter_constraints = {
+        "weights": _weights_constraint(),
+        "max_approach_angle_deg": real_in(0.0, 90.0),
+        "margin_px": non_negative_int(),
+    }
+
+    def weights_path(self) -> Path:
+        """The checkpoint this planner uses (the shipped one when ``weights`` is None)."""
+        if self.weights is None:
+            from suctionkit.learn import shipped_model_path
+
+            return shipped_model_path(self.default_weights)
+        return Path(self.weights)
+
+    def model(self):
+        """``(fused network, model card)``, loaded once per checkpoint file."""
+        return load_planner_model(self.weights_path())
+
+    def _prepare(self, obs: Observation) -> LearnedContext:
+        self.model()  # fail early (missing torch or weights), before any image work
+        return compute_candidate_field(obs, self.max_approach_angle_deg, self.margin_px)
+
+    def _score(self, obs, context: LearnedContext, grasps):
+        model, _ = self.model()
+        camera = obs.to_frame(grasps, "camera")
+        spec = model.spec
+        thumbs, poses = network_inputs(obs, camera, spec.crop_px, spec.input_px)
+        q = predict_qualities(model, thumbs, poses)
+        return q, {}
+
+    def thumbnails(self, obs: Observation, grasps: SuctionGrasps) -> np.ndarray:
+        """The thumbnails (N, 32, 32) float32 the network sees for ``grasps`` (for display)."""
+        model, _ = self.model()
+        camera = obs.to_frame(grasps, "camera")
+        return network_inputs(obs, camera, model.spec.crop_px, model.spec.input_px)[0]
+
+
+class GQCNNPlanner(LearnedPlanner):
+    """Learned: GQ-CNN (Dex-Net 3.0 weights) with the cross-entropy method (paper VI).
+
+    Parameters
+    ----------
+    weights : path, optional
+        Checkpoint (``NAME.safetensors`` with ``NAME.json``); None: the shipped ``gqcnn-dn3``.
+    num_seed_samples : int
+        Seed grasps (authors: 250).
+    num_gmm_samples : int
+        Grasps drawn from the mixture per iteration (authors: 50).
+    num_iters : int
+        Cross-entropy iterations (authors: 3).
+    gmm_refit_p : float
+        Fraction of the samples kept as the elite set (authors: 0.25).
+    gmm_component_frac : float
+        Mixture components as a fraction of the elite set (authors: 0.4).
+    gmm_reg_covar : float
+        Covariance regulariser in px^2 (authors: 0.01).
+    max_approach_angle_deg : float
+        Largest angle between approach and optical axis (the dataset's limit).
+    margin_px : int
+        Candidates keep this far from the image border.
+    """
+
+    _parameter_constraints = {
+        "num_seed_samples": positive_int(),
+        "num_gmm_samples": positive_int(),
+        "num_iters": non_negative_int(),
+        "gmm_refit_p": real_in(1e-6, 1.0),
+        "gmm_component_frac": real_in(1e-6, 1.0),
+        "gmm_reg_covar": positive_real(),
+    }
+
+    def __init__(
+        self,
+        *,
+        weights=None,
+        num_seed_samples: int = 250,
+        num_gmm_samples: int = 50,
+        num_iters: int = 3,
+        gmm_refit_p: float = 0.25,
+        gmm_component_frac: float = 0.4,
+        gmm_reg_covar: float = 0.01,
+        max_approach_angle_deg: float = 30.0,
+        margin_px: int = 8,
+    ):
+        self.weights = weights
+        self.num_seed_samples = num_seed_samples
+        self.num_gmm_samples = num_gmm_samples
+        self.num_iters = num_iters
+        self.gmm_refit_p = gmm_refit_p
+        self.gmm_component_frac = gmm_component_frac
+        self.gmm_reg_covar = gmm_reg_covar
+        self.max_approach_angle_deg = max_approach_angle_deg
+        self.margin_px = margin_px
+
+    def _sample_candidates(self, obs, context: LearnedContext, rng) -> SuctionGrasps:
+        from sklearn.exceptions import ConvergenceWarning
+        from sklearn.mixture import GaussianMixture
+        from threadpoolctl import threadpool_limits
+
+        if context.is_empty:
+            return SuctionGrasps.empty("camera")
+        model, _ = self.model()
+        spec = model.spec
+        ok_rows, ok_cols = np.nonzero(context.ok)
+        n = min(self.num_seed_samples, len(ok_rows))
+        pick = rng.choice(len(ok_rows), size=n, replace=False)
+        rows, cols = ok_rows[pick], ok_cols[pick]
+        grasps = grasps_at_pixels(obs, context, rows, cols)
+        h, w = context.ok.shape
+        for _ in range(int(self.num_iters)):
+            thumbs, poses = network_inputs(obs, grasps, spec.crop_px, spec.input_px)
+            q = predict_qualities(model, thumbs, poses)
+            num_elite = max(1, int(np.ceil(self.gmm_refit_p * len(q))))
+            elite = np.argsort(-q, kind="stable")[:num_elite]
+            features = np.stack([cols[elite], rows[elite]], axis=1).astype(np.float64)
+            distinct = len(np.unique(features, axis=0))
+            k = max(1, min(int(np.ceil(self.gmm_component_frac * num_elite)), distinct))
+            gmm = GaussianMixture(
+                n_components=k,
+                reg_covar=self.gmm_reg_covar,
+                random_state=int(rng.integers(2**31 - 1)),
+            )
+            # One BLAS thread: the fit is hundreds of 2 x 2 solves, which threads only slow.
+            with threadpool_limits(1), warnings.catch_warnings():
+                warnings.simplefilter("ignore", ConvergenceWarning)
+                gmm.fit(features)
+                drawn, _ = gmm.sample(int(self.num_gmm_samples))
+            c = np.rint(drawn[:, 0]).astype(np.int64)
+            r = np.rint(drawn[:, 1]).astype(np.int64)
+            inside = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+            r, c = r[inside], c[inside]
+            keep = context.ok[r, c]
+            if not keep.any():
+                log.debug("%s: no drawn pixel qualifies; keeping the elite set", self._label())
+                rows, cols = rows[elite], cols[elite]
+                grasps = grasps[elite]
+                break
+            rows, cols = r[keep], c[keep]
+            grasps = grasps_at_pixels(obs, context, rows, cols)
+        return grasps
+
+
+class GQCNNAdvPlanner(GQCNNPlanner):
+    """Learned: GQ-CNN trained on adversarial objects only, with the cross-entropy method.
+
+    The same policy and parameters as ``gqcnn`` (:class:`GQCNNPlanner`); ``weights=None`` is the
+    shipped ``gqcnn-adv`` model (the paper's ablation).
+    """
+
+    default_weights = "gqcnn-adv"
+
+
+@dataclass
+class DenseMaps:
+    """The fully convolutional network's image features for each rotation bin."""
+
+    features: object  # torch (K, C, h, w)
+    axes: np.ndarray  # (K, 2) unit image direction of each bin
+    centre: np.ndarray  # (2,) full-image pixel the rotated images are centred on
+    side: int  # side of the rotated images at thumbnail resolution
+    step: float  # image pixels per thumbnail pixel
+    cell: float  # thumbnail pixels between output cells
+
+
+class FCGQCNNPlanner(LearnedPlanner):
+    """Learned: fully convolutional GQ-CNN scoring every window of the object in one pass.
+
+    Parameters
+    ----------
+    weights : path, optional
+        Checkpoint of a valid-padded architecture (the default ``gqcnn-cpu``); None: the shipped
+        ``gqcnn-dn3``.
+    num_angles : int
+        Rotation bins of the approach's image direction (one dense pass each).
+    grid_px : int
+        Candidates are the qualifying object pixels on a grid of this spacing (image pixels).
+    max_approach_angle_deg, margin_px
+        As for ``gqcnn``.
+    """
+
+    _parameter_constraints = {"num_angles": positive_int(), "grid_px": positive_int()}
+
+    def __init__(
+        self,
+        *,
+        weights=None,
+        num_angles: int = 8,
+        grid_px: int = 3,
+        max_approach_angle_deg: float = 30.0,
+        margin_px: int = 8,
+    ):
+        self.weights = weights
+        self.num_angles = num_angles
+        self.grid_px = grid_px
+        self.max_approach_angle_deg = max_approach_angle_deg
+        self.margin_px = margin_px
+
+    def fc_model(self):
+        """The fully convolutional form of the checkpoint's network (cached)."""
+        return _fully_convolutional(self.weights_path())
+
+    def _prepare(self, obs: Observation) -> LearnedContext:
+        ctx = super()._prepare(obs)
+        if not ctx.is_empty:
+            ctx.dense = self._dense_maps(obs, ctx)
+        return ctx
+
+    def _dense_maps(self, obs: Observation, ctx: LearnedContext) -> DenseMaps:
+        import torch
+
+        from suctionkit.thumbnail import compute_thumbnails
+
+        fc = self.fc_model()
+        spec = fc.spec
+        step = spec.crop_px / spec.input_px
+        v0, v1, u0, u1 = ctx.window
+        rows, cols = np.nonzero(ctx.ok)
+        centre = np.array([(cols.min() + cols.max()) / 2 + u0, (rows.min() + rows.max()) / 2 + v0])
+        half_diag = 0.5 * np.hypot(cols.max() - cols.min(), rows.max() - rows.min())
+        # Room for every candidate's rotated crop, in thumbnail pixels, rounded so the windows
+        # tile the image exactly.
+        side = int(np.ceil(2 * (half_diag + spec.crop_px / np.sqrt(2)) / step)) + 1
+        side = spec.input_px + int(np.ceil((side - spec.input_px) / spec.stride)) * spec.stride
+        angles = 2 * np.pi * np.arange(self.num_angles) / self.num_angles
+        axes = np.stack([np.sin(angles), np.cos(angles)], axis=1)  # bin 0 points down the image
+        intr = obs.intrinsics
+        # A grasp at the centre with a sideways approach has image direction axes[k] exactly.
+        z = 1.0
+        point = intr.deproject(centre[None], np.array([z]))[0]
+        approaches = np.stack([axes[:, 0] / intr.fx, axes[:, 1] / intr.fy, np.zeros(len(axes))], 1)
+        approaches /= np.linalg.norm(approaches, axis=1, keepdims=True)
+        probes = SuctionGrasps(
+            np.repeat(point[None], len(axes), 0),
+            approaches,
+            "camera",
+            pixels=np.repeat(centre[None], len(axes), 0),
+        )
+        images = compute_thumbnails(obs.depth, probes, crop_px=int(round(side * step)), out_px=side)
+        with torch.inference_mode():
+            feats = fc.dense_features(torch.from_numpy(images).unsqueeze(1))
+        return DenseMaps(feats, axes, centre, side, step, float(spec.stride))
+
+    def _sample_candidates(self, obs, context: LearnedContext, rng) -> SuctionGrasps:
+        if context.is_empty:
+            return SuctionGrasps.empty("camera")
+        v0, _, u0, _ = context.window
+        rows, cols = np.nonzero(context.ok)
+        g = int(self.grid_px)
+        on_grid = ((rows + v0) % g == 0) & ((cols + u0) % g == 0)
+        if not on_grid.any():
+            on_grid[:] = True
+        order = rng.permutation(np.flatnonzero(on_grid))
+        return grasps_at_pixels(obs, context, rows[order], cols[order])
+
+    def _score(self, obs, context: LearnedContext, grasps):
+        import torch
+
+        from suctionkit.thumbnail import compute_image_axes, compute_pose_features
+
+        if context.is_empty or context.dense is None:
+            return super()._score(obs, context, grasps)
+        d: DenseMaps = context.dense
+        fc = self.fc_model()
+        camera = obs.to_frame(grasps, "camera")
+        pixels = np.round(obs.intrinsics.project(camera.points), PIXEL_DECIMALS)
+        at = SuctionGrasps(camera.points, camera.approaches, "camera", pixels=pixels)
+        axes = compute_image_axes(at, obs.intrinsics.fx, obs.intrinsics.fy)
+        k = np.argmax(axes @ d.axes.T, axis=1)
+        a = d.axes[k]
+        a_perp = np.stack([a[:, 1], -a[:, 0]], axis=1)
+        offset = pixels - d.centre
+        m = (d.side - 1) / 2.0
+        i = m + np.einsum("ij,ij->i", offset, a) / d.step
+        j = m + np.einsum("ij,ij->i", offset, a_perp) / d.step
+        half = (fc.spec.input_px - 1) / 2.0
+        _, _, h, w = d.features.shape
+        oi = np.clip(np.rint((i - half) / d.cell), 0, h - 1).astype(np.int64)
+        oj = np.clip(np.rint((j - half) / d.cell), 0, w - 1).astype(np.int64)
+        poses = np.round(compute_pose_features(at).astype(np.float64), POSE_DECIMALS)
+        with torch.inference_mode():
+            f = d.features[torch.from_numpy(k), :, torch.from_numpy(oi), torch.from_numpy(oj)]
+            q = fc.head(f, torch.from_numpy(poses.astype(np.float32))).double().numpy()
+        return q, {"rotation_bin": k.astype(np.float64)}
+
+
+@lru_cache(maxsize=4)
+def _fc_cached(path: str, mtime: float):
+    from suctionkit.learn import fully_convolutional, load_model
+
+    model, _ = load_model(path)
+    return fully_convolutional(model)
+
+
+def _fully_convolutional(weights):
+    from suctionkit.errors import require
+
+    require("torch", "learn")
+    from suctionkit.learn.checkpoint import checkpoint_paths
+
+    w, _ = checkpoint_paths(weights)
+    mtime = w.stat().st_mtime if w.exists() else -1.0
+    with _lock:
+        return _fc_cached(str(Path(weights)), mtime)

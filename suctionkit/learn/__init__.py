@@ -1,0 +1,83 @@
+"""GQ-CNN in PyTorch: networks, checkpoints, augmentation and training (the ``learn`` extra).
+
+Public API
+----------
+- :class:`GQCNN`, :data:`ARCHITECTURES`, :data:`DEFAULT_ARCHITECTURE`, :func:`get_architecture`,
+  :func:`fully_convolutional`, :func:`fuse_for_inference` (:mod:`suctionkit.learn.networks`);
+- :func:`save_model`, :func:`load_model`, :func:`load_card`, :class:`ModelCardError`
+  (:mod:`suctionkit.learn.checkpoint`): safetensors weights with a JSON model card, never pickle;
+- :func:`add_depth_noise`, :func:`symmetrize` (:mod:`suctionkit.learn.augment`);
+- :class:`TrainConfig`, :func:`train`, :func:`evaluate` (:mod:`suctionkit.learn.training`);
+- :data:`SHIPPED_MODELS`, :func:`shipped_model_path`: the weights in ``fixtures/models``.
+
+Importing this package needs torch; without it an ImportError names the ``learn`` extra.
+
+Examples
+--------
+>>> from suctionkit.learn import load_model, shipped_model_path   # doctest: +SKIP
+>>> model, card = load_model(shipped_model_path("gqcnn-dn3"))      # doctest: +SKIP
+>>> card["metrics"]["val_accuracy"]                                # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from suctionkit.errors import ConfigError, require
+
+require("torch", "learn")
+require("safetensors", "learn")
+
+from suctionkit.learn.augment import add_depth_noise, symmetrize  # noqa: E402
+from suctionkit.learn.checkpoint import (  # noqa: E402
+    ModelCardError,
+    load_card,
+    load_model,
+    save_model,
+)
+from suctionkit.learn.networks import (  # noqa: E402
+    ARCHITECTURES,
+    DEFAULT_ARCHITECTURE,
+    GQCNN,
+    ArchitectureSpec,
+    fully_convolutional,
+    fuse_for_inference,
+    get_architecture,
+)
+from suctionkit.learn.training import TrainConfig, evaluate, train  # noqa: E402
+
+MODELS_DIR = Path(__file__).resolve().parents[2] / "fixtures" / "models"
+"""Where the shipped checkpoints live (``fixtures/models``)."""
+SHIPPED_MODELS = ("gqcnn-dn3", "gqcnn-adv")
+"""``gqcnn-dn3``: trained on the ``dexnet3`` preset (training objects); ``gqcnn-adv``: on
+adversarial-like generated objects only (the paper's ablation)."""
+
+
+def shipped_model_path(name: str) -> Path:
+    """Path stem of a shipped checkpoint (``fixtures/models/<name>``)."""
+    if name not in SHIPPED_MODELS:
+        raise ConfigError(f"no shipped GQ-CNN {name!r}; shipped: {SHIPPED_MODELS}")
+    return MODELS_DIR / name
+
+
+__all__ = [
+    "ARCHITECTURES",
+    "DEFAULT_ARCHITECTURE",
+    "GQCNN",
+    "MODELS_DIR",
+    "SHIPPED_MODELS",
+    "ArchitectureSpec",
+    "ModelCardError",
+    "TrainConfig",
+    "add_depth_noise",
+    "evaluate",
+    "fully_convolutional",
+    "fuse_for_inference",
+    "get_architecture",
+    "load_card",
+    "load_model",
+    "save_model",
+    "shipped_model_path",
+    "symmetrize",
+    "train",
+]

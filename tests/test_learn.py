@@ -1,0 +1,349 @@
+"""GQ-CNN networks, checkpoints, augmentation and training (suctionkit.learn), on tiny data."""
+
+from __future__ import annotations
+
+import json
+import pickle
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("safetensors")
+
+from suctionkit.errors import ConfigError  # noqa: E402
+from suctionkit.learn import (  # noqa: E402
+    ARCHITECTURES,
+    GQCNN,
+    ModelCardError,
+    TrainConfig,
+    add_depth_noise,
+    fully_convolutional,
+    fuse_for_inference,
+    load_card,
+    load_model,
+    save_model,
+    symmetrize,
+    train,
+)
+from suctionkit.learn.networks import count_macs, count_parameters  # noqa: E402
+
+# Small batches: one thread is faster, and two threads stall on a loaded 2-core machine.
+torch.set_num_threads(1)
+
+
+def make_tiny_dataset(root, n=600, seed=0, per_file=100):
+    """Planar thumbnails; a depth step through the grasp column makes a bad grasp.
+
+    Written with suctionkit.dataset.write_dataset in the authors' layout, with image-wise and
+    object-wise splits.
+    """
+    from suctionkit.dataset import write_dataset
+
+    rng = np.random.default_rng(seed)
+    r = np.arange(32) - 15.5
+    R, C = np.meshgrid(r, r, indexing="ij")
+    depth = rng.uniform(0.5, 0.7, n)
+    tilt = rng.uniform(-3e-4, 3e-4, n)
+    edge = rng.random(n) < 0.5
+    offset = rng.uniform(-4, 4, n)
+    ims = depth[:, None, None] + tilt[:, None, None] * R
+    ims = ims + np.where(edge[:, None, None] & (C[None] > offset[:, None, None]), 0.02, 0.0)
+    poses = np.zeros((n, 7), np.float32)
+    poses[:, 2] = depth
+    poses[:, 4] = rng.uniform(0, 0.5, n)
+    rwr = np.where(edge, rng.uniform(0, 0.15, n), rng.uniform(0.3, 0.8, n)).astype(np.float32)
+    obj = (np.arange(n) // 20).astype(np.int32)
+    img = (np.arange(n) // 5).astype(np.int32)
+    arrays = {
+        "depth_ims_tf_table": ims.astype(np.float32)[..., None],
+        "hand_poses": poses,
+        "robust_suction_wrench_resistance": rwr,
+        "seal": (~edge).astype(np.uint8),
+        "obj_labels": obj,
+        "pose_labels": obj,
+        "image_labels": img,
+    }
+    images = np.unique(img)
+    val_images = rng.choice(images, len(images) // 5, replace=False)
+    objects = np.unique(obj)
+    val_objects = rng.choice(objects, len(objects) // 5, replace=False)
+    iv = np.isin(img, val_images)
+    ov = np.isin(obj, val_objects)
+    splits = {
+        "image_wise": (np.flatnonzero(~iv), np.flatnonzero(iv)),
+        "object_wise": (np.flatnonzero(~ov), np.flatnonzero(ov)),
+    }
+    config = {"label_threshold": 0.2, "preset": "tiny-test"}
+    write_dataset(root, arrays, config, datapoints_per_file=per_file, splits=splits)
+    (root / "README.md").write_text("# tiny test dataset\n")
+    return root
+
+
+@pytest.fixture(scope="module")
+def tiny_dataset(tmp_path_factory):
+    return make_tiny_dataset(tmp_path_factory.mktemp("tiny") / "ds")
+
+
+def _batch(n=8, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    images = 0.6 + 0.01 * torch.rand((n, 1, 32, 32), generator=g)
+    poses = torch.stack([0.6 + 0.01 * torch.rand(n, generator=g), torch.rand(n, generator=g)], 1)
+    return images, poses
+
+
+@pytest.mark.parametrize("name", sorted(ARCHITECTURES))
+def test_every_architecture_maps_a_batch_to_two_logits(name):
+    model = GQCNN(name).eval()
+    images, poses = _batch()
+    logits = model(images, poses)
+    assert logits.shape == (8, 2) and logits.dtype == torch.float32
+    assert torch.equal(model(images[:, 0], poses), logits)  # (N, 32, 32) accepted too
+    p = model.predict(images, poses)
+    assert p.shape == (8,) and bool(((p >= 0) & (p <= 1)).all())
+    with pytest.raises(ValueError, match="thumbnails"):
+        model(torch.zeros(2, 1, 16, 16), torch.zeros(2, 2))
+
+
+def test_paper_architecture_has_the_papers_size():
+    model = GQCNN("gqcnn-3.0")
+    assert 5.5e6 < count_parameters(model) < 5.7e6  # "5.6 M parameters"
+    assert any(isinstance(m, torch.nn.LocalResponseNorm) for m in model.modules())
+    cheap = count_macs(ARCHITECTURES["gqcnn-cpu"])
+    assert count_macs(ARCHITECTURES["gqcnn-3.0"]) > 50 * cheap
+
+
+def test_unknown_architecture_suggests_the_closest():
+    with pytest.raises(ConfigError, match="did you mean 'gqcnn-cpu'"):
+        GQCNN("gqcnn-cpv")
+
+
+def test_batch_norm_folding_keeps_the_outputs():
+    torch.manual_seed(0)
+    model = GQCNN("gqcnn-cpu")
+    model.train()
+    for _ in range(3):  # give the running statistics non-trivial values
+        model(*_batch(32, seed=1))
+    model.eval()
+    fused = fuse_for_inference(model)
+    assert not any(isinstance(m, torch.nn.BatchNorm2d) for m in fused.modules())
+    images, poses = _batch(16, seed=2)
+    assert torch.allclose(fused(images, poses), model(images, poses), atol=1e-5)
+
+
+def test_fully_convolutional_form_scores_every_window_like_the_thumbnail_network():
+    torch.manual_seed(0)
+    model = GQCNN("gqcnn-cpu").eval()
+    model.set_normalization(0.6, 0.02, [0.6, 0.0], [0.05, 0.3])
+    fc = fully_convolutional(model)
+    image = 0.6 + 0.02 * torch.rand((1, 1, 48, 44))
+    feats = fc.dense_features(image)
+    s = fc.stride
+    assert feats.shape[2:] == ((48 - 32) // s + 1, (44 - 32) // s + 1)
+    pose = torch.tensor([[0.61, 0.2]])
+    for i, j in [(0, 0), (2, 1), (feats.shape[2] - 1, feats.shape[3] - 1)]:
+        window = image[:, :, i * s : i * s + 32, j * s : j * s + 32]
+        expected = model.predict(window, pose)
+        got = fc.head(feats[:, :, i, j], pose)
+        assert torch.allclose(got, expected, atol=1e-5)
+
+
+def test_fully_convolutional_form_refuses_same_padding():
+    with pytest.raises(ConfigError, match="valid"):
+        fully_convolutional(GQCNN("gqcnn-3.0"))
+
+
+def test_overfits_a_tiny_batch_to_100_percent():
+    torch.manual_seed(0)
+    model = GQCNN("gqcnn-cpu")
+    images, poses = _batch(32, seed=3)
+    labels = torch.arange(32) % 2
+    images = images + 0.01 * labels.view(-1, 1, 1, 1) * torch.linspace(0, 1, 32).view(1, 1, 1, 32)
+    model.set_normalization(0.605, 0.005, [0.605, 0.5], [0.003, 0.3])
+    opt = torch.optim.Adam(model.parameters(), lr=3e-3)
+    for _ in range(150):
+        loss = torch.nn.functional.cross_entropy(model(images, poses), labels)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    model.eval()
+    assert bool((model(images, poses).argmax(1) == labels).all())
+
+
+def test_checkpoint_round_trip_is_bit_exact(tmp_path):
+    torch.manual_seed(0)
+    model = GQCNN("gqcnn-cpu")
+    model.set_normalization(0.61, 0.03, [0.6, 0.01], [0.05, 0.3])
+    model.train()
+    model(*_batch(16))  # non-default batch-norm statistics
+    model.eval()
+    path = save_model(tmp_path / "m", model, {"metrics": {"val_accuracy": {"image_wise": 0.5}}})
+    assert path.name == "m.safetensors" and (tmp_path / "m.json").is_file()
+    loaded, card = load_model(tmp_path / "m.json")
+    for (k, a), (k2, b) in zip(model.state_dict().items(), loaded.state_dict().items()):
+        assert k == k2 and torch.equal(a, b), k
+    images, poses = _batch(8)
+    assert torch.equal(loaded(images, poses), model(images, poses))
+    assert card["metrics"]["val_accuracy"]["image_wise"] == 0.5
+    assert card["normalization"]["image_std"] == pytest.approx(0.03)
+    assert card["architecture"] == "gqcnn-cpu" and card["input"]["size_px"] == 32
+
+
+def _saved(tmp_path, name="gqcnn-cpu"):
+    model = GQCNN(name)
+    save_model(tmp_path / "m", model)
+    return tmp_path / "m.json"
+
+
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (lambda c: c.update(architecture="gqcnn-nope"), "unknown GQ-CNN architecture"),
+        (lambda c: c["architecture_spec"].update(image_fc=64), "differs from the code"),
+        (lambda c: c["input"].update(size_px=48), "does not match architecture"),
+        (lambda c: c.update(format_version=99), "format_version"),
+        (lambda c: c.update(weights_sha256="0" * 64), "checksum"),
+    ],
+)
+def test_a_mismatched_card_is_refused(tmp_path, edit, message):
+    card_path = _saved(tmp_path)
+    card = json.loads(card_path.read_text())
+    edit(card)
+    card_path.write_text(json.dumps(card))
+    with pytest.raises(ModelCardError, match=message):
+        load_model(card_path)
+
+
+def test_weights_of_another_architecture_are_refused(tmp_path):
+    _saved(tmp_path, "gqcnn-cpu-wide")
+    card_path = tmp_path / "m.json"
+    card = json.loads(card_path.read_text())
+    small = GQCNN("gqcnn-cpu")
+    card["architecture"] = "gqcnn-cpu"
+    card["architecture_spec"] = small.spec.to_dict()
+    card.pop("weights_sha256")
+    card_path.write_text(json.dumps(card))
+    with pytest.raises(ModelCardError, match="do not fit architecture"):
+        load_model(card_path)
+
+
+def test_a_pickle_is_never_loaded(tmp_path):
+    card_path = _saved(tmp_path)
+    weights = tmp_path / "m.safetensors"
+    weights.write_bytes(pickle.dumps(GQCNN("gqcnn-cpu").state_dict()))
+    card = json.loads(card_path.read_text())
+    card.pop("weights_sha256")
+    card_path.write_text(json.dumps(card))
+    with pytest.raises(ModelCardError, match="safetensors"):
+        load_model(card_path)
+    with pytest.raises(ModelCardError, match="does not exist"):
+        load_card(tmp_path / "other")
+
+
+def test_a_flip_changes_that_rows_angle_only():
+    n = 256
+    images, poses = _batch(n, seed=4)
+    poses[:, 1] = torch.linspace(0.05, 0.5, n)
+    g = torch.Generator().manual_seed(0)
+    out, new_poses = symmetrize(images, poses, g)
+    assert torch.equal(new_poses[:, 0], poses[:, 0])  # depth never changes
+    negated = new_poses[:, 1] < 0
+    assert torch.equal(new_poses[:, 1].abs(), poses[:, 1])
+    assert 0.3 < float(negated.float().mean()) < 0.7  # per row, not per batch
+    for i in range(n):
+        a, b = images[i, 0], out[i, 0]
+        candidates = {
+            (False, False): a,
+            (False, True): a.flip(1),
+            (True, False): a.flip(0),
+            (True, True): a.flip(0).flip(1),
+        }
+        matches = [k for k, v in candidates.items() if torch.equal(v, b)]
+        assert matches, f"row {i} is not a flip of its input"
+        # Upside-down (alone or as the 180 degree rotation) negates this row's angle.
+        assert any(k[0] == bool(negated[i]) for k in matches)
+
+
+def test_depth_noise_keeps_missing_pixels_and_has_the_papers_scale():
+    n = 2000
+    images = torch.full((n, 1, 32, 32), 0.6)
+    images[:, :, :4] = 0.0  # missing rows
+    poses = torch.stack([torch.full((n,), 0.6), torch.zeros(n)], 1)
+    g = torch.Generator().manual_seed(0)
+    out, new_poses = add_depth_noise(images, poses, g)
+    assert bool((out[:, :, :4] == 0).all())
+    from suctionkit.noise import DepthNoise
+
+    only_gamma = DepthNoise(gp_enabled=False)
+    scaled, p = add_depth_noise(images, poses, torch.Generator().manual_seed(1), only_gamma)
+    alpha = scaled[:, 0, 10, 10] / 0.6
+    assert float(alpha.mean()) == pytest.approx(1.0, abs=0.003)
+    assert float(alpha.std()) == pytest.approx(np.sqrt(1000) * 0.001, rel=0.1)
+    assert torch.allclose(p[:, 0], scaled[:, 0, 10, 10])  # gripper depth scaled alike
+    residual = out[:, 0, 4:] - 0.6 * (out[:, 0, 4:].mean(dim=(1, 2), keepdim=True) / 0.6)
+    assert 0.002 < float(residual.std()) < 0.006  # sigma 5 mm field (not std-preserving)
+    assert torch.equal(new_poses[:, 1], poses[:, 1])
+
+
+def test_training_writes_checkpoint_metrics_and_plots(tiny_dataset, tmp_path):
+    out = tmp_path / "run"
+    card = train(tiny_dataset, out, TrainConfig(epochs=2, seed=1, num_threads=1), command="test")
+    for name in (
+        "model.safetensors",
+        "model.json",
+        "metrics.csv",
+        "metrics.json",
+        "curves.png",
+        "pr.png",
+    ):
+        assert (out / name).is_file(), name
+    history = json.loads((out / "metrics.json").read_text())
+    assert [h["epoch"] for h in history] == [1, 2]
+    assert {"train_loss", "image_wise_val_accuracy", "object_wise_val_ap"} <= set(history[0])
+    metrics = card["metrics"]
+    assert set(metrics["val_accuracy"]) == {"image_wise", "object_wise"}
+    assert all(0 <= v <= 1 for v in metrics["val_accuracy"].values())
+    assert card["label"]["threshold"] == 0.2  # from the dataset's config.json
+    assert card["training"]["command"] == "test" and card["training"]["seed"] == 1
+    assert card["training"]["preset"] == "tiny-test"
+    assert card["training"]["dataset_card"].startswith("# tiny test dataset")
+    model, loaded = load_model(out / "model")
+    assert loaded == card
+
+
+def test_training_is_deterministic_and_resumes_to_the_same_weights(tiny_dataset, tmp_path):
+    config = TrainConfig(epochs=2, seed=3, num_threads=1, threshold=0.25)
+    train(tiny_dataset, tmp_path / "a", config)
+    train(tiny_dataset, tmp_path / "b", config.replace(epochs=1))
+    train(tiny_dataset, tmp_path / "b", config)  # resumes after epoch 1
+    a, card_a = load_model(tmp_path / "a" / "model")
+    b, card_b = load_model(tmp_path / "b" / "model")
+    for (k, x), (_, y) in zip(a.state_dict().items(), b.state_dict().items()):
+        assert torch.equal(x, y), k
+    assert card_a["metrics"] == card_b["metrics"]
+    assert card_a["label"]["threshold"] == 0.25
+
+
+@pytest.mark.slow
+def test_training_learns_the_tiny_task(tiny_dataset, tmp_path):
+    config = TrainConfig(epochs=20, seed=0, num_threads=1, split="image_wise", noise=False)
+    card = train(tiny_dataset, tmp_path / "run", config)
+    assert card["metrics"]["val_accuracy"]["image_wise"] > 0.9
+    assert card["metrics"]["val_ap"]["image_wise"] > 0.9
+
+
+def test_training_refuses_bad_input(tiny_dataset, tmp_path):
+    with pytest.raises(ConfigError, match="split"):
+        TrainConfig(split="random")
+    with pytest.raises(ConfigError, match="threshold"):
+        TrainConfig(threshold=1.5)
+    with pytest.raises(ConfigError, match="architecture"):
+        TrainConfig(architecture="nope")
+    train(tiny_dataset, tmp_path / "run", TrainConfig(epochs=1, num_threads=1))
+    with pytest.raises(ConfigError, match="other settings"):
+        train(tiny_dataset, tmp_path / "run", TrainConfig(epochs=1, num_threads=1, seed=5))
+    from suctionkit.dataset import write_dataset
+
+    write_dataset(tmp_path / "bad", {"hand_poses": np.zeros((4, 7), np.float32)})
+    with pytest.raises(ConfigError, match="lacks the field"):
+        train(tmp_path / "bad", tmp_path / "run2", TrainConfig(epochs=1))
