@@ -347,3 +347,19 @@ def test_training_refuses_bad_input(tiny_dataset, tmp_path):
     write_dataset(tmp_path / "bad", {"hand_poses": np.zeros((4, 7), np.float32)})
     with pytest.raises(ConfigError, match="lacks the field"):
         train(tmp_path / "bad", tmp_path / "run2", TrainConfig(epochs=1))
+
+
+def test_cli_train_records_the_command_and_exports(tiny_dataset, tmp_path, capsys):
+    from suctionkit.cli import main
+
+    out, export = tmp_path / "run", tmp_path / "shipped" / "m"
+    argv = ["train", "--dataset", str(tiny_dataset), "--out", str(out), "--epochs", "1"]
+    argv += ["--threads", "1", "--seed", "2", "--no-progress", "--export", str(export)]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "image_wise: val accuracy" in printed and "object_wise" in printed
+    _, card = load_model(export)
+    assert card["training"]["command"].startswith("suctionkit train --dataset")
+    assert "--seed 2" in card["training"]["command"] and card["training"]["seed"] == 2
+    assert main(["train", "--dataset", str(tmp_path / "nope"), "--out", str(out)]) == 2
+    assert "is not a folder" in capsys.readouterr().err
