@@ -364,25 +364,35 @@ class FCGQCNNPlanner(LearnedPlanner):
         ``gqcnn-dn3``.
     num_angles : int
         Rotation bins of the approach's image direction (one dense pass each).
+    upsample : {1, 2, 4}
+        Shift-and-stitch factor: windows every ``stride / upsample`` thumbnail pixels (the
+        default network's stride is 4 thumbnail pixels, 12 image pixels); costs
+        ``upsample ** 2`` passes per bin.
     grid_px : int
         Candidates are the qualifying object pixels on a grid of this spacing (image pixels).
     max_approach_angle_deg, margin_px
         As for ``gqcnn``.
     """
 
-    _parameter_constraints = {"num_angles": positive_int(), "grid_px": positive_int()}
+    _parameter_constraints = {
+        "num_angles": positive_int(),
+        "grid_px": positive_int(),
+        "upsample": Constraint(lambda v: v in (1, 2, 4), "1, 2 or 4"),
+    }
 
     def __init__(
         self,
         *,
         weights=None,
         num_angles: int = 8,
+        upsample: int = 2,
         grid_px: int = 3,
         max_approach_angle_deg: float = 30.0,
         margin_px: int = 8,
     ):
         self.weights = weights
         self.num_angles = num_angles
+        self.upsample = upsample
         self.grid_px = grid_px
         self.max_approach_angle_deg = max_approach_angle_deg
         self.margin_px = margin_px
@@ -428,9 +438,22 @@ class FCGQCNNPlanner(LearnedPlanner):
             pixels=np.repeat(centre[None], len(axes), 0),
         )
         images = compute_thumbnails(obs.depth, probes, crop_px=int(round(side * step)), out_px=side)
+        # Shift and stitch: f x f shifted copies give windows every stride / f pixels.
+        f = int(self.upsample)
+        sub = spec.stride // f
+        size = side - (f - 1) * sub
+        x = torch.from_numpy(images).unsqueeze(1)
+        shifted = [
+            x[:, :, a * sub : a * sub + size, b * sub : b * sub + size]
+            for a in range(f)
+            for b in range(f)
+        ]
         with torch.inference_mode():
-            feats = fc.dense_features(torch.from_numpy(images).unsqueeze(1))
-        return DenseMaps(feats, axes, centre, side, step, float(spec.stride))
+            feats = fc.dense_features(torch.cat(shifted))
+        kk, c, h, w = feats.shape
+        feats = feats.reshape(f, f, len(axes), c, h, w).permute(2, 3, 4, 0, 5, 1)
+        feats = feats.reshape(len(axes), c, h * f, w * f)
+        return DenseMaps(feats, axes, centre, side, step, float(sub))
 
     def _sample_candidates(self, obs, context: LearnedContext, rng) -> SuctionGrasps:
         if context.is_empty:

@@ -1,0 +1,133 @@
+"""The learned planners (gqcnn, gqcnn_adv, fc_gqcnn) with a randomly initialised checkpoint:
+conformance, determinism, the dense form against the thumbnail network, missing extras."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("safetensors")
+
+from planners.learned import (  # noqa: E402
+    FCGQCNNPlanner,
+    GQCNNAdvPlanner,
+    GQCNNPlanner,
+    load_planner_model,
+)
+from planners.testing import check_planner, create_test_observation  # noqa: E402
+
+torch.set_num_threads(1)
+
+
+@pytest.fixture(scope="module")
+def random_weights(tmp_path_factory):
+    """A randomly initialised default network with plausible normalisation."""
+    from suctionkit.learn import GQCNN, save_model
+
+    torch.manual_seed(0)
+    model = GQCNN("gqcnn-cpu")
+    model.set_normalization(0.5, 0.02, [0.5, 0.0], [0.05, 0.3])
+    path = tmp_path_factory.mktemp("weights") / "random"
+    save_model(path, model)
+    return str(path)
+
+
+@pytest.fixture(scope="module")
+def obs():
+    return create_test_observation(rng=np.random.default_rng(5))
+
+
+@pytest.mark.parametrize("cls", [GQCNNPlanner, GQCNNAdvPlanner, FCGQCNNPlanner])
+def test_learned_planners_pass_check_planner(cls, random_weights, obs):
+    plan = check_planner(cls(weights=random_weights), obs)
+    assert len(plan.candidates) > 10
+    camera_only = create_test_observation(known_pose=False)
+    from suctionkit.image import DepthImage
+
+    d = camera_only.depth
+    bare = type(obs)(DepthImage(d.depth_m, d.intrinsics, None, None))  # no pose, no mask
+    assert check_planner(cls(weights=random_weights), bare).frame == "camera"
+
+
+def test_cem_keeps_the_authors_settings_and_is_deterministic(random_weights, obs):
+    p = GQCNNPlanner(weights=random_weights)
+    params = p.get_params()
+    assert (params["num_seed_samples"], params["num_gmm_samples"], params["num_iters"]) == (
+        250,
+        50,
+        3,
+    )
+    assert (params["gmm_refit_p"], params["gmm_component_frac"], params["gmm_reg_covar"]) == (
+        0.25,
+        0.4,
+        0.01,
+    )
+    a, b = p.plan(obs, rng=3), p.plan(obs, rng=3)
+    assert np.array_equal(a.candidates.points, b.candidates.points)
+    assert np.array_equal(a.candidates.qualities, b.candidates.qualities)
+    c = p.plan(obs, rng=4)
+    assert not np.array_equal(a.candidates.points, c.candidates.points)
+    # The last iteration's GMM samples are the candidates (at most num_gmm_samples).
+    assert len(a.candidates) <= 50
+    seeds_only = GQCNNPlanner(weights=random_weights, num_iters=0).plan(obs, rng=3)
+    assert len(seeds_only.candidates) == 250
+
+
+def test_cem_qualities_are_the_networks_on_the_thumbnails(random_weights, obs):
+    p = GQCNNPlanner(weights=random_weights)
+    plan = p.plan(obs, rng=0)
+    thumbs = p.thumbnails(obs, plan.candidates)
+    assert thumbs.shape == (len(plan.candidates), 32, 32) and thumbs.dtype == np.float32
+    model, _ = load_planner_model(random_weights)
+    camera = obs.to_frame(plan.candidates, "camera")
+    from suctionkit.thumbnail import compute_pose_features
+
+    poses = torch.from_numpy(compute_pose_features(camera))
+    q = model.predict(torch.from_numpy(thumbs).unsqueeze(1), poses).double().numpy()
+    assert np.allclose(q, plan.candidates.qualities, atol=1e-5)
+
+
+def test_dense_scores_approximate_the_thumbnail_network(random_weights, obs):
+    """The FC planner's windows sit within half a cell and half a rotation bin of each
+    candidate's own thumbnail, so its scores track the thumbnail network's closely."""
+    fc = FCGQCNNPlanner(weights=random_weights, num_angles=16, upsample=2)
+    plan = fc.plan(obs, rng=0)
+    cem = GQCNNPlanner(weights=random_weights)
+    exact = cem.score(obs, plan.candidates)
+    dense = plan.candidates.qualities
+    assert np.corrcoef(exact, dense)[0, 1] > 0.85
+    assert np.median(np.abs(exact - dense)) < 0.05
+
+
+def test_missing_torch_names_the_learn_extra(random_weights, monkeypatch):
+    from suctionkit.errors import MissingExtraError
+
+    monkeypatch.setitem(sys.modules, "torch", None)
+    with pytest.raises(MissingExtraError, match=r"suctionkit\[learn\]"):
+        load_planner_model(random_weights + "-other")
+
+
+def test_a_mismatched_checkpoint_is_refused_by_the_planner(random_weights, obs, tmp_path):
+    from suctionkit.learn import ModelCardError
+    from suctionkit.learn.checkpoint import checkpoint_paths
+
+    weights, card_path = checkpoint_paths(random_weights)
+    card = json.loads(card_path.read_text())
+    card["architecture_spec"]["merge_fc"] = 7
+    (tmp_path / "bad.json").write_text(json.dumps(card))
+    (tmp_path / "bad.safetensors").write_bytes(weights.read_bytes())
+    with pytest.raises(ModelCardError, match="differs from the code"):
+        GQCNNPlanner(weights=str(tmp_path / "bad")).plan(obs, rng=0)
+
+
+def test_fc_planner_refuses_a_same_padded_network(obs, tmp_path):
+    from suctionkit.errors import ConfigError
+    from suctionkit.learn import GQCNN, save_model
+
+    save_model(tmp_path / "paper", GQCNN("gqcnn-3.0"))
+    with pytest.raises(ConfigError, match="valid"):
+        FCGQCNNPlanner(weights=str(tmp_path / "paper")).plan(obs, rng=0)
