@@ -433,7 +433,7 @@ def test_nearly_all_random_urdfs_load_and_the_rest_are_skipped_with_a_warning(ca
     with caplog.at_level(logging.WARNING, logger="suctionkit.objects"):
         valid = load_pybullet_objects(validate=True)
     skipped = NUM_RANDOM_URDFS + len(PYBULLET_NAMED) - len(valid)
-    assert len(valid) >= 980
+    assert len(valid) >= 1000  # all but random_168 (NaN vertices)
     assert caplog.text.count("skipping pybullet object") == skipped
 
 
@@ -453,3 +453,59 @@ def test_adversarial_objects_have_few_sealable_points_and_basic_ones_many():
         assert _seal_fraction(name) < 0.1, name
     for name in ("lattice_cube", "perforated_block", "heat_sink", "thin_rod"):
         assert _seal_fraction(name) < 0.1, name
+
+
+# ------------------------------------------------------------------------------ corpus
+
+# Refused before the repair ladder, measured on this project's machine: by the URDF loader
+# (14) and by load_object on the random meshes themselves (23).
+REFUSED_BEFORE_URDF = [86, 168, 316, 338, 378, 395, 444, 505, 703, 748, 782, 806, 895, 990]
+REFUSED_BEFORE_MESH = [37, 99, 110, 121, 168, 230, 295, 302, 315, 384, 395, 429, 433, 439, 454,
+                       523, 720, 741, 782, 815, 824, 853, 922]  # fmt: skip
+UNLOADABLE = {168: "NaN or infinite"}  # every vertex of its visual and collision mesh is NaN
+
+
+@pytest.mark.slow
+def test_every_pybullet_mesh_loads_or_raises_a_mesh_error(capsys):
+    """Every mesh of every URDF in pybullet_data goes through load_object; the only exception
+    allowed is MeshError, and it names the file."""
+    from suctionkit.mesh import load_object as load_mesh
+    from suctionkit.objects.pybullet import list_urdf_meshes
+
+    rows = list_urdf_meshes()
+    closed, repaired, refused = 0, 0, []
+    for path, scale, _ in rows:
+        try:
+            obj = load_mesh(path, scale=scale, compute_poses=False)
+        except MeshError as exc:
+            assert str(path) in str(exc)
+            refused.append(str(exc))
+            continue
+        assert obj.trimesh.is_watertight and obj.trimesh.volume > 0, path
+        closed += 1
+        repaired += bool(obj.repairs)
+    missing = sum("no such mesh file" in r for r in refused)
+    with capsys.disabled():
+        print(
+            f"\npybullet_data: {len(rows)} URDF meshes, {closed} load closed ({repaired} "
+            f"repaired), {len(refused)} refused ({missing} files missing)"
+        )
+    assert closed >= 0.9 * (len(rows) - missing)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("index", sorted(set(REFUSED_BEFORE_URDF) | set(REFUSED_BEFORE_MESH)))
+def test_random_urdfs_refused_before_now_load_under_auto(index):
+    from suctionkit.mesh import load_object as load_mesh
+
+    name = f"random_{index:03d}"
+    spec = load_pybullet_objects(names=[name]).spec(name)
+    mesh_file = f"{spec.params['data_root']}/random_urdfs/{index:03d}/{index:03d}.obj"
+    if index in UNLOADABLE:
+        with pytest.raises(MeshError, match=UNLOADABLE[index]):
+            load_object(spec)
+        return
+    obj = load_object(spec)
+    assert obj.trimesh.is_watertight and obj.trimesh.volume > 0
+    mesh = load_mesh(mesh_file, scale=0.015, compute_poses=False)
+    assert mesh.trimesh.is_watertight and mesh.trimesh.volume > 0

@@ -116,7 +116,7 @@ def _load_folder(root: Path, repair: str, manifest_mtime: int, tree: tuple) -> O
             spec = _folder_spec(root, file, rel, name, entry, repair)
             obj = load_spec(spec)
         except (MeshError, ValueError, OSError) as exc:
-            reason = str(exc)
+            reason = str(exc).removeprefix(f"{file}: ")
             log.warning("skipping %s: %s", file, reason)
             skipped.append((str(file), reason))
             taken.discard(name)

@@ -137,3 +137,35 @@ def _pybullet_urdf(name: str) -> str:
         f"pybullet object {name!r} is unknown{did_you_mean(name, list(PYBULLET_NAMED))} "
         f"(known: {sorted(PYBULLET_NAMED)} and 'random_000' ... 'random_{NUM_RANDOM_URDFS - 1}')"
     )
+
+
+def list_urdf_meshes(data: Path | None = None) -> list[tuple[Path, float, Path]]:
+    """Every mesh file that a URDF in ``pybullet_data`` names, with its scale.
+
+    Returns
+    -------
+    list of (mesh path, scale, URDF)
+        One row per distinct (file, scale), sorted; the scale is the mean of the URDF's
+        ``scale`` attribute (1 without one). Files that do not exist are listed too (loading
+        them raises :class:`~suctionkit.errors.MeshError`); URDFs that are not XML are left out.
+    """
+    import xml.etree.ElementTree as ET
+
+    data = (data or pybullet_data_path()).resolve()
+    rows: dict[tuple[Path, float], Path] = {}
+    for urdf in sorted(data.rglob("*.urdf")):
+        try:
+            root = ET.parse(urdf).getroot()
+        except (OSError, ET.ParseError):
+            continue
+        for element in root.iter("mesh"):
+            filename = element.get("filename")
+            if not filename:
+                continue
+            try:
+                scale = [float(v) for v in (element.get("scale") or "1").split()]
+            except ValueError:
+                continue
+            key = ((urdf.parent / filename).resolve(), float(sum(scale) / len(scale)))
+            rows.setdefault(key, urdf)
+    return [(path, scale, urdf) for (path, scale), urdf in sorted(rows.items())]

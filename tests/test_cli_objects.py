@@ -1,0 +1,65 @@
+"""``suctionkit objects`` and ``--objects DIR``: generate, list, show, evaluate your own folder."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import trimesh
+
+from suctionkit.cli import main
+
+
+def test_generate_new_objects_then_list_and_show_them(tmp_path, capsys):
+    out = tmp_path / "train"
+    argv = ["objects", "generate", "--seed", "5", "--count", "2", "--classes", "typical",
+            "--out", str(out)]  # fmt: skip
+    assert main(argv) == 0
+    assert "wrote 2 objects" in capsys.readouterr().out
+    manifest = json.loads((out / "manifest.json").read_text())
+    names = [e["name"] for e in manifest["objects"]]
+    assert all("_s5_" in n for n in names) and {e["class"] for e in manifest["objects"]} == {
+        "typical"
+    }
+    assert main(["objects", "list", str(out)]) == 0
+    listed = capsys.readouterr().out
+    assert all(n in listed for n in names) and "2 objects (typical: 2)" in listed
+    assert main(["objects", "show", str(out), names[0]]) == 0
+    shown = capsys.readouterr().out
+    assert "class           typical" in shown and "closed: True" in shown
+
+
+def test_generate_count_needs_out_and_show_suggests_names(capsys):
+    assert main(["objects", "generate", "--count", "3"]) == 2
+    assert "--out" in capsys.readouterr().err
+    assert main(["objects", "show", "mgu"]) == 2
+    assert "did you mean 'mug'" in capsys.readouterr().err
+
+
+def test_show_lists_the_repairs_of_a_pybullet_object(capsys):
+    pytest.importorskip("pybullet_data")
+    assert main(["objects", "show", "pybullet/lego"]) == 0
+    assert "- filled holes" in capsys.readouterr().out
+
+
+def test_evaluate_a_folder_of_mixed_meshes_with_a_broken_one(tmp_path, capsys):
+    pytest.importorskip("pybullet")
+    meshes = tmp_path / "meshes"
+    (meshes / "basic").mkdir(parents=True)
+    trimesh.creation.box((0.08, 0.06, 0.04)).export(meshes / "basic" / "tea_box.stl")
+    trimesh.creation.cylinder(0.03, 0.08, sections=32).export(meshes / "tin.ply")
+    (meshes / "cracked.obj").write_text("v 0 0 0\nv 1 0 0\nf 1 2 3\n")  # index out of range
+    out = tmp_path / "run"
+    argv = ["evaluate", "--objects", str(meshes), "--planners", "centroid", "--trials", "1",
+            "--out", str(out), "--workers", "1", "--no-progress"]  # fmt: skip
+    assert main(argv) == 0
+    captured = capsys.readouterr()
+    assert "cracked.obj" in captured.err
+    records = [json.loads(line) for line in (out / "trials.jsonl").read_text().splitlines()]
+    assert sorted((r["object"], r["class"]) for r in records) == [
+        ("tea_box", "basic"),
+        ("tin", "unclassified"),
+    ]
+    report = (out / "report.md").read_text()
+    assert "Skipped object files" in report and "cracked.obj" in report
+    assert "unclassified" in captured.out  # its own class in the results table
