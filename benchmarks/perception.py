@@ -22,7 +22,7 @@ import numpy as np
 from suctionkit.camera import CameraIntrinsics, sample_camera_poses
 from suctionkit.candidates import sample_image_grasps
 from suctionkit.noise import apply_depth_noise
-from suctionkit.objects import load_object_set
+from suctionkit.objects import OBJECT_CLASSES, load_object_set
 from suctionkit.render import render_depth
 from suctionkit.scene import create_scene, sample_object_pose
 from suctionkit.thumbnail import compute_pose_features, compute_thumbnails
@@ -57,7 +57,7 @@ def main(argv=None) -> dict:
     cam = CameraIntrinsics.primesense()
 
     objects = []
-    for cls in ("basic", "typical", "adversarial"):
+    for cls in OBJECT_CLASSES:
         objset = load_object_set(cls)
         objects.append(objset.load(objset.names[0]))
     scenes = [create_scene(o, sample_object_pose(o, rng)) for o in objects]

@@ -29,18 +29,18 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
-MANIFEST = ROOT / "fixtures" / "objects" / "manifest.json"
 
 
 def load_fixture(name: str):
-    from suctionkit.mesh import load_object
+    from suctionkit.errors import ObjectSetError
+    from suctionkit.objects import load_object_set
 
-    entries = {o["name"]: o for o in json.loads(MANIFEST.read_text())["objects"]}
-    if name not in entries:
-        raise SystemExit(f"unknown fixture object {name!r}; known: {sorted(entries)}")
-    e = entries[name]
-    obj = load_object(MANIFEST.parent / e["file"], density_kg_m3=e["density_kg_m3"], name=name)
-    return obj, e["class"]
+    bundled = load_object_set("all")
+    try:
+        spec = bundled.spec(name)
+    except ObjectSetError as exc:
+        raise SystemExit(str(exc)) from None
+    return spec.load(), spec.object_class
 
 
 def make_scene(obj, rng):

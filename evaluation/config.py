@@ -13,6 +13,7 @@ from evaluation.sim.judge import JudgeConfig
 from suctionkit.config import ConfigMixin
 from suctionkit.errors import ConfigError
 from suctionkit.noise import DepthNoise
+from suctionkit.objects.classes import OBJECT_CLASSES
 from suctionkit.sensor import (  # noqa: F401 - the presets, re-exported for the CLI
     CARMINE_DEPTH_NOISE,
     DEFAULT_DEPTH_NOISE_PRESET,
@@ -29,7 +30,7 @@ known-model metric in a known stable pose (Table II, Fig. 6). ``known-random``: 
 drawn uniformly from the reachable precomputed grasps and score each metric's predictions (Table
 IV, Fig. 8)."""
 
-DEFAULT_OBJECT_SETS = ("basic", "typical", "adversarial")
+DEFAULT_OBJECT_SETS = OBJECT_CLASSES
 DEFAULT_DEPTH_NOISE = DEPTH_NOISE_PRESETS[DEFAULT_DEPTH_NOISE_PRESET]
 """The evaluation sensor (``--depth-noise carmine``), as overrides of ``DepthNoise()``; the
 presets live with the sensor (:mod:`suctionkit.sensor`)."""

@@ -13,14 +13,13 @@ a broken one (import error, wrong type, name clash with a built-in) is skipped w
 
 from __future__ import annotations
 
-import difflib
 import importlib
 import importlib.metadata
 import logging
 import warnings
 from dataclasses import dataclass, replace
 
-from suctionkit.errors import ConfigError, UnknownPlannerError
+from suctionkit.errors import ConfigError, UnknownPlannerError, did_you_mean
 
 log = logging.getLogger(__name__)
 
@@ -261,8 +260,7 @@ def get_spec(name: str) -> PlannerSpec:
     spec = _registry.get(name)
     if spec is None:
         names = sorted(_registry)
-        close = difflib.get_close_matches(str(name), names, n=3, cutoff=0.5)
-        hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
+        hint = did_you_mean(name, names, cutoff=0.5)
         raise UnknownPlannerError(
             f"unknown planner {name!r}{hint} (registered: {', '.join(names)})"
         )
@@ -310,8 +308,11 @@ def create(name: str, **params):
     known = cls._param_names()
     unknown = sorted(set(params) - set(known))
     if unknown:
-        close = {u: difflib.get_close_matches(u, known, n=1) for u in unknown}
-        hints = "".join(f" ({u!r}: did you mean {c[0]!r}?)" for u, c in close.items() if c)
+        hints = "".join(
+            f" ({u!r}{did_you_mean(u, known, n=1, cutoff=0.6)})"
+            for u in unknown
+            if did_you_mean(u, known, n=1, cutoff=0.6)
+        )
         raise ConfigError(
             f"planner {name!r} has no hyperparameter(s) {unknown}{hints}; accepted: {known}"
         )
