@@ -109,6 +109,7 @@ def sample_object_pose(
     obj: ObjectModel,
     rng: np.random.Generator,
     planar_range_m: float = 0.1,
+    pose_index: int | None = None,
 ) -> np.ndarray:
     """A resting pose from the paper's state distribution (Appendix V).
 
@@ -122,6 +123,8 @@ def sample_object_pose(
     rng : numpy.random.Generator
     planar_range_m : float
         Half-width of the square of planar positions (paper: 0.1 m).
+    pose_index : int, optional
+        Use this stable pose instead of drawing one (dataset generation iterates over poses).
 
     Returns
     -------
@@ -130,7 +133,12 @@ def sample_object_pose(
     if not (np.isfinite(planar_range_m) and planar_range_m >= 0):
         raise ConfigError(f"planar_range_m={planar_range_m!r} must be >= 0")
     probs = np.asarray(obj.stable_pose_probabilities, dtype=np.float64)
-    k = int(rng.choice(len(probs), p=probs / probs.sum()))
+    if pose_index is None:
+        k = int(rng.choice(len(probs), p=probs / probs.sum()))
+    elif 0 <= pose_index < len(probs):
+        k = int(pose_index)
+    else:
+        raise ConfigError(f"pose_index={pose_index!r}: {obj.name} has {len(probs)} stable poses")
     T_stable = obj.stable_poses[k]
     com_world = transform_points(T_stable, obj.center_of_mass[None])[0]
     theta = rng.uniform(0.0, 2.0 * np.pi)

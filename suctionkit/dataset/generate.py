@@ -1,0 +1,928 @@
+"""Dex-Net 3.0 dataset generation (paper Sec. V-C and supplement Sec. V).
+
+For every (object, stable pose) task:
+
+1. the object's grasps: ``grasps_per_object`` points drawn uniformly on the surface, approached
+   along the inward normal (the same grasps for every pose of the object);
+2. their labels in that pose: the nominal seal and the robust wrench resistance over J perturbed
+   samples, with gravity along the pose (the paper's perturbation model, 1 kg target mass);
+3. ``images_per_pose`` depth images: the object in that pose at a random planar pose on the
+   table, seen by a camera from the paper's distribution, rendered by ray casting;
+4. the grasps seen in each image: the target projects inside the image on the object and is not
+   occluded (the rendered depth at its pixel is its own), and the approach is within
+   ``max_approach_angle_deg`` of the optical axis; each gets a 96 -> 32 px thumbnail rotated so
+   that the approach points down the middle column, and its pose row.
+
+Each task draws from its own seed sequence ``(seed, object name, pose)``, so the bytes of the
+dataset do not depend on the number of workers, the order tasks finish in, or the backend.
+A task writes one shard atomically, then the driver appends a line to ``manifest.jsonl``; a
+killed run resumes from the manifest. When every task is done, the shards are packed in task
+order into the authors' layout (:mod:`suctionkit.dataset.layout`) with image-wise and
+object-wise splits, and a dataset card.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import shutil
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from suctionkit.config import ConfigMixin
+from suctionkit.constants import TARGET_MASS_KG
+from suctionkit.dataset.layout import (
+    CONFIG_NAME,
+    DEFAULT_DATAPOINTS_PER_FILE,
+    NPZ_KEY,
+    TENSORS_DIR,
+    DatasetError,
+    describe_field,
+    save_json,
+    save_npz,
+    save_split,
+    tensor_path,
+    write_bytes_atomic,
+)
+from suctionkit.errors import ConfigError, MeshError
+
+log = logging.getLogger(__name__)
+
+SHARDS_DIR = "shards"
+MANIFEST_NAME = "manifest.jsonl"
+FIELDS = (
+    "depth_ims_tf_table",
+    "hand_poses",
+    "robust_suction_wrench_resistance",
+    "seal",
+    "obj_labels",
+    "pose_labels",
+    "image_labels",
+    "grasp_labels",
+)
+"""Fields of every datapoint, in the order they are written."""
+FIELD_DTYPES = {
+    "depth_ims_tf_table": np.float32,
+    "hand_poses": np.float32,
+    "robust_suction_wrench_resistance": np.float32,
+    "seal": np.uint8,
+    "obj_labels": np.int32,
+    "pose_labels": np.int32,
+    "image_labels": np.int32,
+    "grasp_labels": np.int32,
+}
+LABEL_THRESHOLD = 0.2
+"""Default binary label: seal and robust wrench resistance > 0.2.
+
+The paper's text thresholds at 0.5; the authors' released GQCNN-3.0 training configuration uses
+0.2. Our RWR cannot exceed about 0.8 even on a flat face (the 0.1 rad approach perturbations tilt
+the cup towards its ~14 degree seal limit), so 0.5 sits in the upper half of what is attainable
+and discards grasps that seal in most samples. The choice is made from the label distribution
+measured on the ``dexnet3`` preset's training objects (its card's histogram; chosen in the run
+recorded in ``docs/dataset.md``), never on test objects. It is stored in ``config.json`` as a
+training-time default; the continuous value is always stored.
+"""
+STREAM_GRASPS = 1
+STREAM_LABELS = 2
+STREAM_IMAGES = 3
+
+
+@dataclass(frozen=True)
+class DatasetConfig(ConfigMixin):
+    """Settings of a generation run (all of them go into ``config.json``; resume must match).
+
+    Attributes
+    ----------
+    grasps_per_object : int
+        Surface grasps per object (the paper: about 375k grasps over 1,500 objects, 250 each).
+    stable_poses : int
+        Most probable stable poses used per object.
+    images_per_pose : int
+        Rendered images per stable pose (K).
+    num_robust_samples : int
+        J perturbed samples per grasp for the robust wrench resistance (authors' code: 10).
+    target_mass_kg : float
+        Mass whose weight is the target wrench (authors' code: 1 kg).
+    max_approach_angle_deg : float
+        Largest angle between approach and optical axis of a datapoint; the image planners sample
+        candidates within the same limit.
+    occlusion_tolerance_m : float
+        A grasp is seen if the rendered depth at its pixel is within this of its own depth.
+    margin_px : int
+        Grasp pixels closer than this to the image border are skipped.
+    crop_px, out_px : int
+        Thumbnail crop and output size (GQCNN-3.0: 96 -> 32).
+    camera : str
+        Camera intrinsics preset (``"primesense"``: fx = fy = 525, 640 x 480).
+    camera_radius_m, camera_polar_rad : (2,) float
+        The paper's camera distribution (supplement Sec. V).
+    planar_range_m : float
+        Half-width of the square of planar object positions (the paper: 0.1 m).
+    noise : str
+        ``"none"`` (default: the authors add noise while training) or ``"paper"``: the paper's
+        Gamma and correlated Gaussian noise (Appendix V) applied to each rendered image, with the
+        coarse noise grid spaced 12 px so that it matches the authors' thumbnail-space noise.
+    label_threshold : float
+        Default binary threshold stored for training (see :data:`LABEL_THRESHOLD`).
+    datapoints_per_file : int
+        Datapoints per packed tensor file.
+    seed : int
+    """
+
+    grasps_per_object: int = 250
+    stable_poses: int = 5
+    images_per_pose: int = 5
+    num_robust_samples: int = 10
+    target_mass_kg: float = TARGET_MASS_KG
+    max_approach_angle_deg: float = 30.0
+    occlusion_tolerance_m: float = 0.003
+    margin_px: int = 8
+    crop_px: int = 96
+    out_px: int = 32
+    camera: str = "primesense"
+    camera_radius_m: tuple = (0.5, 0.7)
+    camera_polar_rad: tuple = (0.01 * np.pi, 0.1 * np.pi)
+    planar_range_m: float = 0.1
+    noise: str = "none"
+    label_threshold: float = LABEL_THRESHOLD
+    datapoints_per_file: int = DEFAULT_DATAPOINTS_PER_FILE
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        for name in (
+            "grasps_per_object",
+            "stable_poses",
+            "images_per_pose",
+            "num_robust_samples",
+            "datapoints_per_file",
+        ):
+            value = getattr(self, name)
+            if int(value) != value or value < 1:
+                raise ConfigError(f"DatasetConfig.{name}={value!r} must be a positive integer")
+        if not 0.0 <= self.max_approach_angle_deg <= 90.0:
+            raise ConfigError(
+                f"DatasetConfig.max_approach_angle_deg={self.max_approach_angle_deg!r} "
+                "must be in [0, 90]"
+            )
+        if not 0.0 <= self.label_threshold < 1.0:
+            raise ConfigError(
+                f"DatasetConfig.label_threshold={self.label_threshold!r} must be in [0, 1)"
+            )
+        if self.target_mass_kg <= 0:
+            raise ConfigError(f"DatasetConfig.target_mass_kg={self.target_mass_kg!r} must be > 0")
+        if self.camera != "primesense":
+            raise ConfigError(f"DatasetConfig.camera={self.camera!r}: known presets: primesense")
+        if self.noise not in ("none", "paper"):
+            raise ConfigError(f"DatasetConfig.noise={self.noise!r}: use 'none' or 'paper'")
+        object.__setattr__(self, "camera_radius_m", tuple(float(x) for x in self.camera_radius_m))
+        object.__setattr__(
+            self, "camera_polar_rad", tuple(float(x) for x in self.camera_polar_rad)
+        )
+
+    def to_dict(self) -> dict:
+        data = super().to_dict()
+        data["camera_radius_m"] = list(self.camera_radius_m)
+        data["camera_polar_rad"] = list(self.camera_polar_rad)
+        return data
+
+
+# --------------------------------------------------------------------------------------------
+# Seeds and tasks
+# --------------------------------------------------------------------------------------------
+
+
+def compute_name_key(name: str) -> int:
+    """A 63-bit integer from an object name, stable across processes and Python versions."""
+    return int.from_bytes(hashlib.sha256(name.encode()).digest()[:8], "little") >> 1
+
+
+def task_rng(seed: int, name: str, *stream: int) -> np.random.Generator:
+    """The generator of one object's stream (grasps) or one task's (labels, images)."""
+    sequence = np.random.SeedSequence([int(seed), compute_name_key(name), *stream])
+    return np.random.default_rng(sequence)
+
+
+@dataclass(frozen=True)
+class Task:
+    """One (object, stable pose) unit of work."""
+
+    index: int
+    object_index: int
+    pose_index: int
+    name: str
+
+    @property
+    def shard_name(self) -> str:
+        return f"task_{self.index:06d}.npz"
+
+
+def plan_tasks(names: Sequence[str], stable_poses: int) -> list[Task]:
+    """Tasks in object-major order: object ``i`` pose ``p`` is task ``i * P + p``."""
+    return [
+        Task(i * stable_poses + p, i, p, name)
+        for i, name in enumerate(names)
+        for p in range(stable_poses)
+    ]
+
+
+# --------------------------------------------------------------------------------------------
+# One task
+# --------------------------------------------------------------------------------------------
+
+
+def _empty_arrays(config: DatasetConfig) -> dict[str, np.ndarray]:
+    out = {}
+    for name in FIELDS:
+        shape = {
+            "depth_ims_tf_table": (0, config.out_px, config.out_px, 1),
+            "hand_poses": (0, 7),
+        }.get(name, (0,))
+        out[name] = np.zeros(shape, dtype=FIELD_DTYPES[name])
+    return out
+
+
+def compute_object_grasps(obj, config: DatasetConfig):
+    """The object's surface grasps (the same for every pose), from its own seed stream."""
+    from suctionkit.contact.sampling import sample_surface_grasps
+
+    rng = task_rng(config.seed, obj.name, STREAM_GRASPS)
+    return sample_surface_grasps(obj, config.grasps_per_object, rng)
+
+
+def compute_pose_labels(obj, grasps, pose_index: int, config: DatasetConfig):
+    """Seal and robust wrench resistance of the object's grasps in one stable pose."""
+    from suctionkit.contact.robust import compute_robustness
+
+    rng = task_rng(config.seed, obj.name, STREAM_LABELS, pose_index)
+    result = compute_robustness(
+        obj,
+        grasps,
+        num_samples=config.num_robust_samples,
+        rng=rng,
+        T_world_object=obj.stable_poses[pose_index],
+        mass_kg=config.target_mass_kg,
+    )
+    return result.quality.astype(np.float32), result.nominal_sealed & result.valid
+
+
+def compute_visible_grasps(grasps_object, T_camera_object, depth, intrinsics, config):
+    """Which grasps one image sees, and their camera-frame batch with pixels.
+
+    Returns
+    -------
+    keep : (M,) int64
+        Indices of the seen grasps.
+    grasps_camera : SuctionGrasps
+        The seen grasps in the ``"camera"`` frame with ``pixels`` (u, v).
+    """
+    from suctionkit.geometry import transform_points, transform_vectors
+    from suctionkit.grasp import SuctionGrasps
+
+    p = transform_points(T_camera_object, grasps_object.points)
+    v = transform_vectors(T_camera_object, grasps_object.approaches)
+    in_front = p[:, 2] > 1e-3
+    uv = intrinsics.project(np.where(in_front[:, None], p, [0.0, 0.0, 1.0]))
+    H, W = depth.depth_m.shape
+    m = config.margin_px
+    cols, rows = np.rint(uv[:, 0]).astype(np.int64), np.rint(uv[:, 1]).astype(np.int64)
+    inside = in_front & (cols >= m) & (cols < W - m) & (rows >= m) & (rows < H - m)
+    rows_c, cols_c = np.clip(rows, 0, H - 1), np.clip(cols, 0, W - 1)
+    seen_depth = depth.depth_m[rows_c, cols_c]
+    on_object = depth.mask[rows_c, cols_c] if depth.mask is not None else np.ones(len(p), bool)
+    unoccluded = np.abs(seen_depth - p[:, 2]) <= config.occlusion_tolerance_m
+    cos_limit = np.cos(np.deg2rad(config.max_approach_angle_deg))
+    facing = v[:, 2] >= cos_limit - 1e-12
+    keep = np.flatnonzero(inside & on_object & unoccluded & facing)
+    batch = SuctionGrasps(points=p[keep], approaches=v[keep], frame="camera", pixels=uv[keep])
+    return keep, batch
+
+
+def _noise_model(config: DatasetConfig):
+    if config.noise == "none":
+        return None
+    from suctionkit.noise import DepthNoise
+
+    return DepthNoise(gp_rescale_factor=12.0)
+
+
+def compute_task(obj, task: Task, config: DatasetConfig) -> tuple[dict[str, np.ndarray], dict]:
+    """All datapoints of one (object, stable pose), and the task's statistics.
+
+    Parameters
+    ----------
+    obj : ObjectModel
+    task : Task
+    config : DatasetConfig
+
+    Returns
+    -------
+    arrays : dict of field -> (N, ...) array
+        The fields of :data:`FIELDS`, with the dtypes of :data:`FIELD_DTYPES`.
+    stats : dict
+        Grasps, sealed grasps, images, datapoints, and the RWR of the object's grasps.
+    """
+    from suctionkit.camera import CameraIntrinsics, sample_camera_poses
+    from suctionkit.geometry import invert_transform
+    from suctionkit.render import render_depth
+    from suctionkit.scene import create_scene, sample_object_pose
+    from suctionkit.thumbnail import compute_image_axes, compute_thumbnails
+
+    if task.pose_index >= len(obj.stable_poses):
+        return _empty_arrays(config), {"status": "no_pose", "stable_poses": len(obj.stable_poses)}
+    intrinsics = CameraIntrinsics.primesense()
+    grasps = compute_object_grasps(obj, config)
+    rwr, sealed = compute_pose_labels(obj, grasps, task.pose_index, config)
+    rng = task_rng(config.seed, obj.name, STREAM_IMAGES, task.pose_index)
+    noise = _noise_model(config)
+    parts: list[dict[str, np.ndarray]] = []
+    for k in range(config.images_per_pose):
+        T_world_object = sample_object_pose(obj, rng, config.planar_range_m, task.pose_index)
+        T_world_camera = sample_camera_poses(
+            1, rng, radius_m=config.camera_radius_m, polar_rad=config.camera_polar_rad
+        )[0]
+        scene = create_scene(obj, T_world_object)
+        image = render_depth(scene, intrinsics, T_world_camera, compute_normals=False)
+        if noise is not None:
+            from suctionkit.noise import apply_depth_noise
+
+            image = image.with_depth(apply_depth_noise(image.depth_m, rng, noise))
+        T_camera_object = invert_transform(T_world_camera) @ T_world_object
+        keep, seen = compute_visible_grasps(grasps, T_camera_object, image, intrinsics, config)
+        if len(keep) == 0:
+            continue
+        thumbs = compute_thumbnails(
+            image, seen, crop_px=config.crop_px, out_px=config.out_px, intrinsics=intrinsics
+        )
+        axes = compute_image_axes(seen, intrinsics.fx, intrinsics.fy)
+        approach_angle = np.arccos(np.clip(seen.approaches[:, 2], -1.0, 1.0))
+        poses = np.stack(
+            [
+                seen.pixels[:, 1],
+                seen.pixels[:, 0],
+                seen.points[:, 2],
+                np.arctan2(axes[:, 1], axes[:, 0]),
+                approach_angle,
+                axes[:, 0],
+                axes[:, 1],
+            ],
+            axis=1,
+        )
+        n = len(keep)
+        parts.append(
+            {
+                "depth_ims_tf_table": thumbs[..., None],
+                "hand_poses": poses.astype(np.float32),
+                "robust_suction_wrench_resistance": rwr[keep],
+                "seal": sealed[keep].astype(np.uint8),
+                "obj_labels": np.full(n, task.object_index, np.int32),
+                "pose_labels": np.full(n, task.index, np.int32),
+                "image_labels": np.full(n, task.index * config.images_per_pose + k, np.int32),
+                "grasp_labels": keep.astype(np.int32),
+            }
+        )
+    if parts:
+        arrays = {f: np.concatenate([p[f] for p in parts]).astype(FIELD_DTYPES[f]) for f in FIELDS}
+    else:
+        arrays = _empty_arrays(config)
+    stats = {
+        "status": "ok",
+        "grasps": len(grasps),
+        "sealed": int(sealed.sum()),
+        "rwr_hist": np.histogram(rwr[sealed], bins=10, range=(0.0, 1.0))[0].tolist(),
+        "datapoints": int(len(arrays["obj_labels"])),
+        "stable_pose_probability": float(obj.stable_pose_probabilities[task.pose_index]),
+    }
+    return arrays, stats
+
+
+# --------------------------------------------------------------------------------------------
+# Workers
+# --------------------------------------------------------------------------------------------
+
+
+@lru_cache(maxsize=4)
+def _load_cached(spec):
+    return spec.load()
+
+
+def run_task(spec, task: Task, config_dict: dict, out_dir: str) -> dict:
+    """Compute one task and write its shard atomically; returns its manifest entry.
+
+    Runs in a worker (process pool or Ray). A mesh that cannot be loaded gives a ``skipped``
+    entry naming the reason, not an exception.
+    """
+    config = DatasetConfig.from_dict(_config_from_json(config_dict))
+    start = time.perf_counter()
+    try:
+        obj = _load_cached(spec)
+    except MeshError as exc:
+        return {**_entry(task), "status": "skipped", "reason": str(exc), "count": 0}
+    arrays, stats = compute_task(obj, task, config)
+    shard = Path(out_dir) / SHARDS_DIR / task.shard_name
+    save_npz(shard, arrays)
+    return {
+        **_entry(task),
+        **stats,
+        "count": int(len(arrays["obj_labels"])),
+        "shard": f"{SHARDS_DIR}/{task.shard_name}",
+        "sha256": hashlib.sha256(shard.read_bytes()).hexdigest(),
+        "seconds": round(time.perf_counter() - start, 4),
+    }
+
+
+def _entry(task: Task) -> dict:
+    return {"task": task.index, "object": task.name, "pose": task.pose_index}
+
+
+def _config_from_json(data: dict) -> dict:
+    data = dict(data)
+    for key in ("camera_radius_m", "camera_polar_rad"):
+        if key in data:
+            data[key] = tuple(data[key])
+    return data
+
+
+def _run_local(specs, tasks, config_dict, out_dir, workers, on_result):
+    if workers <= 1:
+        for task in tasks:
+            on_result(run_task(specs[task.object_index], task, config_dict, out_dir))
+        return
+    import multiprocessing as mp
+
+    ctx = mp.get_context("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
+    args = [(specs[t.object_index], t, config_dict, out_dir) for t in tasks]
+    chunk = max(1, int(config_dict.get("stable_poses", 1)))
+    with ctx.Pool(workers, initializer=_init_worker) as pool:
+        for entry in pool.imap_unordered(_run_task_star, args, chunksize=chunk):
+            on_result(entry)
+
+
+def _init_worker() -> None:
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    try:
+        import open3d as o3d
+
+        o3d.utility.set_verbosity_level(o3d.utility.VerbosityLevel.Error)
+    except Exception:  # pragma: no cover - open3d is a core dependency
+        pass
+
+
+def _run_task_star(args):
+    return run_task(*args)
+
+
+def _run_ray(specs, tasks, config_dict, out_dir, workers, address, on_result):
+    from suctionkit.errors import require
+
+    ray = require("ray", "ray")
+    started = False
+    if not ray.is_initialized():
+        if address:
+            kwargs = {"address": address}
+        else:
+            # A local runtime's workers see the driver's import path (specs defined in the
+            # user's own modules then unpickle there); a cluster needs suctionkit installed.
+            import sys
+
+            path = os.pathsep.join(p for p in sys.path if p and os.path.isdir(p))
+            kwargs = {
+                "num_cpus": max(1, workers),
+                "runtime_env": {"env_vars": {"PYTHONPATH": path, "OMP_NUM_THREADS": "1"}},
+            }
+        ray.init(include_dashboard=False, log_to_driver=False, logging_level="ERROR", **kwargs)
+        started = True
+    try:
+        remote = ray.remote(num_cpus=1)(run_task)
+        refs = [remote.remote(specs[t.object_index], t, config_dict, out_dir) for t in tasks]
+        while refs:
+            done, refs = ray.wait(refs, num_returns=1)
+            for ref in done:
+                on_result(ray.get(ref))
+    finally:
+        if started:
+            ray.shutdown()
+
+
+# --------------------------------------------------------------------------------------------
+# The run: manifest, resume, packing
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass
+class GenerationSummary:
+    """What a run did."""
+
+    out_dir: Path
+    num_datapoints: int
+    positive_fraction: float
+    seconds: float
+    tasks_run: int
+    tasks_skipped_resume: int
+    skipped_objects: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def datapoints_per_second(self) -> float:
+        return self.num_datapoints / self.seconds if self.seconds > 0 else float("nan")
+
+
+def read_manifest(path: Path) -> dict[int, dict]:
+    """Finished tasks by index; a torn last line (a killed run) is ignored."""
+    done: dict[int, dict] = {}
+    if not path.exists():
+        return done
+    for line in path.read_text().splitlines():
+        try:
+            entry = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        done[int(entry["task"])] = entry
+    return done
+
+
+def _shard_ok(out_dir: Path, entry: dict) -> bool:
+    if entry.get("status") != "ok":
+        return entry.get("status") in ("no_pose", "skipped")
+    shard = out_dir / entry.get("shard", "")
+    if not shard.is_file():
+        return False
+    return hashlib.sha256(shard.read_bytes()).hexdigest() == entry.get("sha256")
+
+
+def _fingerprint(config: DatasetConfig, specs) -> dict:
+    return {
+        "config": config.to_dict(),
+        "objects": [{"name": s.name, "class": getattr(s, "object_class", "")} for s in specs],
+    }
+
+
+def _prepare(out_dir: Path, fingerprint: dict, resume: bool) -> None:
+    config_path = out_dir / CONFIG_NAME
+    if config_path.exists():
+        try:
+            existing = json.loads(config_path.read_text()).get("generation")
+        except json.JSONDecodeError:
+            existing = None
+        if existing is None:
+            raise DatasetError(
+                f"{out_dir} holds a {CONFIG_NAME} that this generator did not write; "
+                "choose an empty or new --out folder"
+            )
+        if not resume:
+            raise DatasetError(
+                f"{out_dir} already holds a dataset; pass --resume to continue it or choose "
+                "another --out folder"
+            )
+        if existing != fingerprint:
+            diff = sorted(
+                k
+                for k in set(existing["config"]) | set(fingerprint["config"])
+                if existing["config"].get(k) != fingerprint["config"].get(k)
+            )
+            if existing["objects"] != fingerprint["objects"]:
+                diff.append("objects")
+            raise DatasetError(
+                f"{out_dir} was made with another configuration (differs in {diff}); "
+                "--resume only continues the same run. Choose another --out folder"
+            )
+    elif out_dir.exists() and any(out_dir.iterdir()):
+        raise DatasetError(f"{out_dir} is not empty and is not a suctionkit dataset")
+    (out_dir / SHARDS_DIR).mkdir(parents=True, exist_ok=True)
+    for tmp in (out_dir / SHARDS_DIR).glob(".*.tmp"):
+        tmp.unlink()
+    if not config_path.exists():
+        save_json(config_path, {"generation": fingerprint, "complete": False})
+
+
+def generate_dataset(
+    specs: Sequence,
+    out_dir: str | Path,
+    config: DatasetConfig = DatasetConfig(),
+    workers: int = 1,
+    backend: str = "local",
+    address: str | None = None,
+    resume: bool = False,
+    val_objects: Sequence[str] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    card_extra: dict | None = None,
+    keep_shards: bool = False,
+) -> GenerationSummary:
+    """Generate a Dex-Net 3.0 dataset from object specs.
+
+    Parameters
+    ----------
+    specs : sequence of object specs
+        Each has ``name`` (unique), ``object_class`` and ``load() -> ObjectModel``; they must
+        pickle (they travel to worker processes or Ray tasks).
+    out_dir : path
+        A new or empty folder, or (with ``resume``) a run of the same configuration.
+    config : DatasetConfig
+    workers : int
+        Worker processes (local) or CPUs of a local Ray runtime.
+    backend : ``"local"`` or ``"ray"``
+    address : str, optional
+        Ray cluster address; without it a local Ray runtime is started.
+    resume : bool
+        Skip tasks that the manifest lists with an intact shard.
+    val_objects : sequence of str, optional
+        Names of the objects that form the object-wise validation split; by default a seeded
+        random 20 % of the objects.
+    progress : callable(done, total), optional
+    card_extra : dict, optional
+        Entries for the dataset card (the command, the preset).
+    keep_shards : bool
+        Keep ``shards/`` after packing (they are removed by default; the manifest stays).
+
+    Returns
+    -------
+    GenerationSummary
+    """
+    if backend not in ("local", "ray"):
+        raise ConfigError(f"backend={backend!r} must be 'local' or 'ray'")
+    if int(workers) != workers or workers < 1:
+        raise ConfigError(f"workers={workers!r} must be a positive integer")
+    specs = list(specs)
+    names = [s.name for s in specs]
+    if len(set(names)) != len(names):
+        raise ConfigError("object names must be unique; duplicates: "
+                          f"{sorted({n for n in names if names.count(n) > 1})}")
+    if not specs:
+        raise DatasetError("no objects to generate a dataset from")
+    out_dir = Path(out_dir)
+    fingerprint = _fingerprint(config, specs)
+    start = time.perf_counter()
+    config_path = out_dir / CONFIG_NAME
+    if resume and config_path.exists() and json.loads(config_path.read_text()).get("complete"):
+        _prepare(out_dir, fingerprint, resume=True)
+        data = json.loads(config_path.read_text())
+        log.info("%s is already complete", out_dir)
+        return GenerationSummary(
+            out_dir, data["num_datapoints"], data["positive_fraction"], 0.0, 0,
+            len(plan_tasks(names, config.stable_poses)),
+            data.get("skipped_objects", {}),
+        )
+    _prepare(out_dir, fingerprint, resume)
+    manifest_path = out_dir / MANIFEST_NAME
+    done = {k: e for k, e in read_manifest(manifest_path).items() if _shard_ok(out_dir, e)}
+    tasks = plan_tasks(names, config.stable_poses)
+    todo = [t for t in tasks if t.index not in done]
+    total = len(tasks)
+    if progress:
+        progress(len(done), total)
+    config_dict = config.to_dict()
+    with open(manifest_path, "a") as manifest:
+
+        def on_result(entry: dict) -> None:
+            done[int(entry["task"])] = entry
+            manifest.write(json.dumps(entry, sort_keys=True) + "\n")
+            manifest.flush()
+            os.fsync(manifest.fileno())
+            if progress:
+                progress(len(done), total)
+
+        if backend == "local":
+            _run_local(specs, todo, config_dict, str(out_dir), workers, on_result)
+        else:
+            _run_ray(specs, todo, config_dict, str(out_dir), workers, address, on_result)
+
+    summary = pack_dataset(out_dir, specs, tasks, done, config, fingerprint, val_objects,
+                           card_extra, time.perf_counter() - start)
+    if not keep_shards:
+        shutil.rmtree(out_dir / SHARDS_DIR, ignore_errors=True)
+    summary.tasks_run = len(todo)
+    summary.tasks_skipped_resume = total - len(todo)
+    return summary
+
+
+def pack_dataset(out_dir, specs, tasks, done, config, fingerprint, val_objects, card_extra,
+                 seconds) -> GenerationSummary:
+    """Pack finished shards, in task order, into the tensor layout with splits and a card."""
+    out_dir = Path(out_dir)
+    (out_dir / TENSORS_DIR).mkdir(exist_ok=True)
+    for old in (out_dir / TENSORS_DIR).glob("*.npz"):
+        old.unlink()
+    dpf = config.datapoints_per_file
+    buffer: dict[str, list[np.ndarray]] = {f: [] for f in FIELDS}
+    held = 0
+    file_sizes: list[int] = []
+    image_labels, obj_labels = [], []
+    rwr_all, seal_all = [], []
+
+    def flush(final: bool) -> None:
+        nonlocal held
+        while held >= dpf or (final and held > 0):
+            merged = {f: np.concatenate(buffer[f]) for f in FIELDS}
+            take = min(dpf, held)
+            k = len(file_sizes)
+            for f in FIELDS:
+                save_npz(tensor_path(out_dir, f, k), {NPZ_KEY: merged[f][:take]})
+                buffer[f] = [merged[f][take:]] if held > take else []
+            file_sizes.append(take)
+            held -= take
+
+    skipped: dict[str, str] = {}
+    for task in tasks:
+        entry = done[task.index]
+        if entry.get("status") == "skipped":
+            skipped[task.name] = entry.get("reason", "")
+            continue
+        if entry.get("status") != "ok" or entry["count"] == 0:
+            continue
+        with np.load(out_dir / entry["shard"], allow_pickle=False) as shard:
+            arrays = {f: shard[f] for f in FIELDS}
+        for f in FIELDS:
+            buffer[f].append(arrays[f])
+        held += len(arrays["obj_labels"])
+        image_labels.append(arrays["image_labels"])
+        obj_labels.append(arrays["obj_labels"])
+        rwr_all.append(arrays["robust_suction_wrench_resistance"])
+        seal_all.append(arrays["seal"])
+        flush(final=False)
+    flush(final=True)
+
+    cat = (lambda xs, dt: np.concatenate(xs) if xs else np.zeros(0, dt))  # noqa: E731
+    image_labels = cat(image_labels, np.int32)
+    obj_labels = cat(obj_labels, np.int32)
+    rwr = cat(rwr_all, np.float32)
+    seal = cat(seal_all, np.uint8).astype(bool)
+    n = len(rwr)
+    splits = compute_splits(image_labels, obj_labels, [s.name for s in specs], val_objects,
+                            config.seed)
+    for name, (train, val) in splits.items():
+        save_split(out_dir, name, train, val)
+    stats = compute_label_stats(rwr, seal, config.label_threshold)
+    example = _empty_arrays(config)
+    objects = _object_table(specs, tasks, done, obj_labels, val_objects, splits)
+    data = {
+        "generation": fingerprint,
+        "complete": True,
+        "fields": {f: describe_field(example[f]) for f in FIELDS},
+        "datapoints_per_file": dpf,
+        "file_sizes": file_sizes,
+        "num_datapoints": int(n),
+        "label_threshold": config.label_threshold,
+        "positive_fraction": stats["positive_fraction"],
+        "label_stats": stats,
+        "hand_pose_columns": list(__import__(
+            "suctionkit.dataset.layout", fromlist=["HAND_POSE_COLUMNS"]).HAND_POSE_COLUMNS),
+        "skipped_objects": skipped,
+        "seconds": round(seconds, 2),
+        **({"card": card_extra} if card_extra else {}),
+    }
+    save_json(out_dir / "objects.json", {"objects": objects})
+    save_json(out_dir / CONFIG_NAME, data)
+    write_card(out_dir, data, objects)
+    return GenerationSummary(out_dir, n, stats["positive_fraction"], seconds, 0, 0, skipped)
+
+
+def compute_splits(image_labels, obj_labels, names, val_objects, seed, val_fraction=0.2):
+    """Image-wise and object-wise 80/20 splits of the datapoint indices.
+
+    Image-wise: a seeded random 20 % of the images (all their datapoints) is validation.
+    Object-wise: the named validation objects, or a seeded random 20 % of the objects.
+    """
+    rng = np.random.default_rng([int(seed), 80_20])
+    images = np.unique(image_labels)
+    val_images = rng.choice(images, size=int(round(val_fraction * len(images))), replace=False)
+    is_val = np.isin(image_labels, val_images)
+    splits = {"image_wise": (np.flatnonzero(~is_val), np.flatnonzero(is_val))}
+    if val_objects is not None:
+        unknown = sorted(set(val_objects) - set(names))
+        if unknown:
+            raise ConfigError(f"val_objects not among the objects: {unknown[:5]}")
+        val_ids = np.array([i for i, n in enumerate(names) if n in set(val_objects)], np.int32)
+    else:
+        present = np.unique(obj_labels)
+        val_ids = rng.choice(present, size=int(round(val_fraction * len(present))), replace=False)
+    is_val = np.isin(obj_labels, val_ids)
+    splits["object_wise"] = (np.flatnonzero(~is_val), np.flatnonzero(is_val))
+    return splits
+
+
+def compute_label_stats(rwr: np.ndarray, seal: np.ndarray, threshold: float) -> dict:
+    """Positive fraction at the chosen and other thresholds, and the RWR histogram."""
+    n = max(len(rwr), 1)
+    thresholds = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7)
+    return {
+        "positive_fraction": float(np.sum(seal & (rwr > threshold)) / n),
+        "seal_fraction": float(seal.sum() / n),
+        "positive_fraction_at": {f"{t:.1f}": float(np.sum(seal & (rwr > t)) / n)
+                                 for t in thresholds},
+        "rwr_histogram_sealed": {
+            "edges": np.linspace(0, 1, 11).round(2).tolist(),
+            "counts": np.histogram(rwr[seal], bins=10, range=(0.0, 1.0))[0].tolist(),
+        },
+    }
+
+
+def _object_table(specs, tasks, done, obj_labels, val_objects, splits) -> list[dict]:
+    counts = np.bincount(obj_labels, minlength=len(specs)) if len(obj_labels) else np.zeros(
+        len(specs), np.int64)
+    val_names = set(val_objects or [])
+    if val_objects is None:
+        val_ids = set(np.unique(obj_labels[splits["object_wise"][1]]).tolist())
+        val_names = {specs[i].name for i in val_ids}
+    table = []
+    for i, spec in enumerate(specs):
+        entries = [done[t.index] for t in tasks if t.object_index == i]
+        skipped = [e for e in entries if e.get("status") == "skipped"]
+        table.append(
+            {
+                "label": i,
+                "name": spec.name,
+                "class": getattr(spec, "object_class", ""),
+                "source": str(getattr(spec, "path", "")),
+                "datapoints": int(counts[i]),
+                "poses": sum(e.get("status") == "ok" for e in entries),
+                "split": "val" if spec.name in val_names else "train",
+                **({"skipped": skipped[0].get("reason", "")} if skipped else {}),
+            }
+        )
+    return table
+
+
+def write_card(out_dir: Path, data: dict, objects: list[dict]) -> None:
+    """The dataset card ``README.md``: objects, counts, positive rate, configuration, command."""
+    cfg = data["generation"]["config"]
+    stats = data["label_stats"]
+    card = data.get("card", {})
+    classes: dict[str, int] = {}
+    for o in objects:
+        if "skipped" not in o:
+            classes[o["class"] or "unclassified"] = classes.get(o["class"] or "unclassified", 0) + 1
+    lines = [
+        f"# Dex-Net 3.0 suction dataset: {card.get('preset') or out_dir.name}",
+        "",
+        "Written by suctionkit (`suctionkit dataset generate`) in the tensor layout of the Dex-Net",
+        "authors (`tensors/<field>_<NNNNN>.npz`, key `arr_0`).",
+        "",
+        "## Made by",
+        "",
+        f"```\n{card.get('command', '(the Python API)')}\n```",
+        "",
+        "## Counts",
+        "",
+        "| | |",
+        "|---|---|",
+        f"| datapoints | {data['num_datapoints']:,} |",
+        f"| objects used | {sum('skipped' not in o for o in objects)} "
+        f"({', '.join(f'{k} {v}' for k, v in sorted(classes.items()))}) |",
+        f"| objects skipped | {len(data['skipped_objects'])} |",
+        f"| files | {len(data['file_sizes'])} of up to {data['datapoints_per_file']} datapoints |",
+        f"| seal fraction | {stats['seal_fraction']:.3f} |",
+        f"| positive fraction (seal and RWR > {data['label_threshold']}) | "
+        f"{stats['positive_fraction']:.3f} (paper: 0.118) |",
+        f"| generation time | {data['seconds']:.0f} s |",
+        "",
+        "Positive fraction at other thresholds (the binary label is a training-time choice):",
+        "",
+        "| threshold | " + " | ".join(stats["positive_fraction_at"]) + " |",
+        "|---|" + "---|" * len(stats["positive_fraction_at"]),
+        "| positive | " + " | ".join(f"{v:.3f}" for v in stats["positive_fraction_at"].values())
+        + " |",
+        "",
+        "RWR histogram of sealed datapoints (bins of 0.1 from 0 to 1): "
+        + ", ".join(str(c) for c in stats["rwr_histogram_sealed"]["counts"]),
+        "",
+        "## Fields",
+        "",
+    ]
+    for name, spec in data["fields"].items():
+        shape = [spec.get(k) for k in ("height", "width", "channels") if k in spec]
+        lines.append(f"- `{name}`: {spec['dtype']}, per datapoint {tuple(shape) or 'scalar'}")
+    lines += [
+        "",
+        "`hand_poses` columns: " + ", ".join(
+            f"{i} `{c}`" for i, c in enumerate(data["hand_pose_columns"])
+        ) + ". gqcnn's suction pose input is columns 2 and 4.",
+        "",
+        "Splits: `splits/image_wise` (a random 20 % of the images is validation) and",
+        "`splits/object_wise` (validation objects: "
+        + (card.get("val_objects_rule") or "a random 20 % of the objects") + ").",
+        "",
+        "## Configuration",
+        "",
+        "```json",
+        json.dumps(cfg, indent=2, sort_keys=True),
+        "```",
+        "",
+        "## Objects",
+        "",
+        "| label | name | class | split | datapoints | source |",
+        "|---|---|---|---|---|---|",
+    ]
+    for o in objects[:2000]:
+        if "skipped" in o:
+            continue
+        lines.append(f"| {o['label']} | {o['name']} | {o['class']} | {o['split']} | "
+                     f"{o['datapoints']} | {o['source']} |")
+    if data["skipped_objects"]:
+        lines += ["", "## Skipped objects", ""]
+        lines += [f"- `{k}`: {v}" for k, v in sorted(data["skipped_objects"].items())]
+    write_bytes_atomic(out_dir / "README.md", ("\n".join(lines) + "\n").encode())

@@ -1,0 +1,258 @@
+"""Dex-Net 3.0 dataset generation and the authors' tensor layout."""
+
+from __future__ import annotations
+
+import errno
+import hashlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from dataset_helpers import MeshSpec, write_tiny_objects
+
+from suctionkit.dataset import DatasetConfig, generate_dataset, layout, open_dataset, write_dataset
+from suctionkit.dataset.generate import (
+    FIELDS,
+    MANIFEST_NAME,
+    Task,
+    compute_object_grasps,
+    compute_task,
+    read_manifest,
+)
+from suctionkit.dataset.layout import DatasetError
+from suctionkit.errors import ConfigError
+from suctionkit.mesh import create_box
+
+TINY = DatasetConfig(
+    grasps_per_object=120, stable_poses=2, images_per_pose=2, seed=1, datapoints_per_file=64
+)
+
+
+def _digest(root: Path) -> str:
+    files = sorted((root / "tensors").glob("*.npz")) + sorted((root / "splits").rglob("*.npz"))
+    return hashlib.sha256(b"".join(f.name.encode() + f.read_bytes() for f in files)).hexdigest()
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    root = tmp_path_factory.mktemp("tiny")
+    specs = write_tiny_objects(root / "objects", broken=True)
+    summary = generate_dataset(specs, root / "out", TINY)
+    return specs, root / "out", summary
+
+
+def test_tiny_end_to_end(tiny):
+    specs, out, summary = tiny
+    ds = open_dataset(out)
+    assert ds.num_datapoints == summary.num_datapoints > 50
+    assert set(FIELDS) <= set(ds.fields)
+    assert all(n <= 64 for n in ds.datapoints_per_file)
+    im = ds.load("depth_ims_tf_table", 0)
+    assert im.dtype == np.float32 and im.shape[1:] == (32, 32, 1)
+    assert np.all(np.isfinite(im)) and im.max() < 1.0 and np.median(im) > 0.3
+    poses = ds.load_field("hand_poses")
+    assert poses.shape == (ds.num_datapoints, 7) and poses.dtype == np.float32
+    # Depth (column 2) is the camera distance; the approach angle (column 4) is within the limit.
+    assert 0.3 < poses[:, 2].min() and poses[:, 2].max() < 0.8
+    assert 0.0 <= poses[:, 4].min() and poses[:, 4].max() <= np.deg2rad(30.0) + 1e-6
+    rwr = ds.load_field("robust_suction_wrench_resistance")
+    seal = ds.load_field("seal").astype(bool)
+    assert rwr.min() >= 0 and rwr.max() <= 1
+    assert np.all(rwr[~seal] <= 0.5)  # a grasp that does not seal rarely survives perturbation
+    positive = seal & (rwr > ds.config["label_threshold"])
+    assert 0 < positive.sum() < len(positive), "both label classes are present"
+    assert ds.config["positive_fraction"] == pytest.approx(positive.mean())
+    # Splits are 80/20 partitions of every datapoint.
+    for name in ("image_wise", "object_wise"):
+        train, val = ds.split(name)
+        assert len(np.intersect1d(train, val)) == 0
+        assert len(train) + len(val) == ds.num_datapoints
+    train, val = ds.split("image_wise")
+    images = ds.load_field("image_labels")
+    assert not set(images[train]) & set(images[val]), "an image is in one split only"
+    # The broken mesh is skipped, named, and listed in the card.
+    assert "broken" in summary.skipped_objects
+    card = (out / "README.md").read_text()
+    assert "broken" in card and "positive fraction" in card
+    assert not (out / "shards").exists()
+
+
+def test_layout_round_trip(tmp_path):
+    rng = np.random.default_rng(0)
+    arrays = {
+        "depth_ims_tf_table": rng.random((130, 32, 32, 1), dtype=np.float32),
+        "hand_poses": rng.random((130, 7)).astype(np.float32),
+        "obj_labels": np.arange(130, dtype=np.int32),
+    }
+    write_dataset(tmp_path, arrays, {"note": "x"}, datapoints_per_file=50,
+                  splits={"image_wise": (np.arange(100), np.arange(100, 130))})
+    ds = open_dataset(tmp_path)
+    assert ds.datapoints_per_file == [50, 50, 30]
+    for name, a in arrays.items():
+        back = ds.load_field(name)
+        assert back.dtype == a.dtype and np.array_equal(back, a)
+    files, local = ds.locate([0, 49, 50, 129])
+    assert files.tolist() == [0, 0, 1, 2] and local.tolist() == [0, 49, 0, 29]
+    got = np.concatenate(
+        [b["obj_labels"] for b in ds.iter_batches(batch_size=16, shuffle=True, seed=3)]
+    )
+    assert sorted(got.tolist()) == list(range(130)) and got.tolist() != list(range(130))
+    # The same arrays give the same bytes.
+    write_dataset(tmp_path / "again", arrays, {"note": "x"}, datapoints_per_file=50)
+    for f in (tmp_path / "tensors").glob("*.npz"):
+        assert f.read_bytes() == (tmp_path / "again" / "tensors" / f.name).read_bytes()
+
+
+def test_opens_a_folder_in_the_authors_layout(tmp_path):
+    """Authors' folders: np.savez_compressed files, a config without file sizes."""
+    (tmp_path / "tensors").mkdir()
+    for k, n in enumerate((100, 100, 17)):
+        np.savez_compressed(tmp_path / "tensors" / f"hand_poses_{k:05d}.npz",
+                            np.full((n, 7), k, np.float32))
+        np.savez_compressed(tmp_path / "tensors" / f"robust_suction_wrench_resistance_{k:05d}.npz",
+                            np.full(n, 0.1 * k, np.float32))
+    (tmp_path / "config.json").write_text(json.dumps(
+        {"datapoints_per_file": 100, "fields": {"hand_poses": {"dtype": "float32"}}}))
+    ds = open_dataset(tmp_path)
+    assert ds.num_datapoints == 217 and ds.fields[0] == "hand_poses"
+    assert ds.load("hand_poses", 2).shape == (17, 7)
+
+
+def test_open_refuses_what_is_not_a_dataset(tmp_path):
+    with pytest.raises(DatasetError, match="does not exist"):
+        open_dataset(tmp_path / "nope")
+    with pytest.raises(DatasetError, match="no tensors/"):
+        open_dataset(tmp_path)
+    (tmp_path / "tensors").mkdir()
+    np.savez(tmp_path / "tensors" / "a_00000.npz", np.zeros(3))
+    np.savez(tmp_path / "tensors" / "a_00001.npz", np.zeros(3))
+    np.savez(tmp_path / "tensors" / "b_00000.npz", np.zeros(3))
+    with pytest.raises(DatasetError, match="missing some files"):
+        open_dataset(tmp_path)
+
+
+def test_same_seed_same_bytes_for_one_and_two_workers(tiny, tmp_path):
+    specs, out, _ = tiny
+    generate_dataset(specs, tmp_path / "two", TINY, workers=2)
+    assert _digest(tmp_path / "two") == _digest(out)
+
+
+@pytest.mark.slow
+def test_same_seed_same_bytes_on_a_local_ray_runtime(tiny, tmp_path):
+    pytest.importorskip("ray")
+    specs, out, _ = tiny
+    generate_dataset(specs, tmp_path / "ray", TINY, workers=2, backend="ray")
+    assert _digest(tmp_path / "ray") == _digest(out)
+
+
+def test_other_configuration_is_refused(tiny, tmp_path):
+    specs, out, _ = tiny
+    with pytest.raises(DatasetError, match="pass --resume"):
+        generate_dataset(specs, out, TINY)
+    with pytest.raises(DatasetError, match=r"another configuration \(differs in \['seed'\]\)"):
+        generate_dataset(specs, out, TINY.replace(seed=2), resume=True)
+    summary = generate_dataset(specs, out, TINY, resume=True)  # complete: nothing to do
+    assert summary.tasks_run == 0
+    (tmp_path / "junk.txt").write_text("mine")
+    with pytest.raises(DatasetError, match="not empty"):
+        generate_dataset(specs, tmp_path, TINY)
+
+
+def test_full_disk_names_the_folder_and_keeps_finished_shards(tiny, tmp_path, monkeypatch):
+    specs, out, _ = tiny
+    real_fsync, calls = os.fsync, {"n": 0}
+
+    def fsync(fd):
+        calls["n"] += 1
+        if calls["n"] == 6:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real_fsync(fd)
+
+    monkeypatch.setattr(layout.os, "fsync", fsync)
+    with pytest.raises(DatasetError, match=r"shards.*disk full"):
+        generate_dataset(specs, tmp_path / "full", TINY)
+    monkeypatch.setattr(layout.os, "fsync", real_fsync)
+    done = read_manifest(tmp_path / "full" / MANIFEST_NAME)
+    assert done, "tasks finished before the disk filled are in the manifest"
+    assert not list((tmp_path / "full" / "shards").glob(".*.tmp")), "no partial shard is left"
+    generate_dataset(specs, tmp_path / "full", TINY, resume=True)
+    assert _digest(tmp_path / "full") == _digest(out)
+
+
+def test_kill_then_resume_loses_nothing(tiny, tmp_path):
+    specs, out, _ = tiny
+    script = textwrap.dedent(
+        f"""
+        import sys, time
+        sys.path.insert(0, {str(Path(__file__).parent)!r})
+        from dataset_helpers import write_tiny_objects
+        from suctionkit.dataset import generate_dataset
+        from suctionkit.dataset import generate as g
+        from suctionkit.dataset.generate import DatasetConfig
+        real = g.compute_task
+        def slow(*a, **k):
+            time.sleep(0.4)
+            return real(*a, **k)
+        g.compute_task = slow
+        specs = write_tiny_objects(__import__("pathlib").Path({str(tmp_path / "objects")!r}),
+                                   broken=True)
+        generate_dataset(specs, {str(tmp_path / "run")!r}, DatasetConfig(**{TINY.to_dict()!r}))
+        """
+    )
+    proc = subprocess.Popen([sys.executable, "-c", script])
+    manifest = tmp_path / "run" / MANIFEST_NAME
+    deadline = time.time() + 60
+    while time.time() < deadline and len(read_manifest(manifest)) < 3:
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    finished = read_manifest(manifest)
+    assert 3 <= len(finished) < 8, "killed in the middle of the run"
+    assert not (tmp_path / "run" / "tensors").exists() or not list(
+        (tmp_path / "run" / "tensors").glob("*.npz"))
+    specs_here = write_tiny_objects(tmp_path / "objects", broken=True)
+    summary = generate_dataset(specs_here, tmp_path / "run", TINY, resume=True)
+    assert summary.tasks_skipped_resume >= 3 and summary.tasks_run <= 5
+    assert _digest(tmp_path / "run") == _digest(out), "no shard lost, duplicated or corrupt"
+    ds = open_dataset(tmp_path / "run")
+    assert ds.num_datapoints == open_dataset(out).num_datapoints
+
+
+def test_box_labels_top_centre_positive_edges_negative():
+    """On a box in its most probable pose, grasps near the top centre are labelled positive
+    and grasps on the top face's edges negative (the cup overhangs the edge: no seal)."""
+    extents = np.array([0.10, 0.08, 0.04])
+    obj = create_box(tuple(extents), mass_kg=0.3, name="box")
+    config = DatasetConfig(grasps_per_object=3000, stable_poses=1, images_per_pose=3, seed=4)
+    arrays, _ = compute_task(obj, Task(0, 0, 0, "box"), config)
+    grasps = compute_object_grasps(obj, config)[arrays["grasp_labels"]]
+    up = obj.stable_poses[0][:3, :3].T @ np.array([0.0, 0.0, 1.0])  # world up, object frame
+    axis = int(np.argmax(np.abs(up)))
+    top = grasps.approaches @ up < -0.99  # approached from above: on the top face
+    assert axis == 2, "a flat box rests on its largest face"
+    offset = np.abs(grasps.points[:, :2] - obj.center_of_mass[:2])
+    label = arrays["seal"].astype(bool) & (arrays["robust_suction_wrench_resistance"] > 0.2)
+    centre = top & (np.linalg.norm(offset, axis=1) < 0.004)
+    edge = top & np.any(offset > extents[:2] / 2 - 0.002, axis=1)
+    assert centre.sum() >= 3 and edge.sum() >= 3
+    assert label[centre].mean() >= 0.9
+    assert label[edge].mean() == 0.0
+
+
+def test_bad_configuration_and_objects(tmp_path):
+    with pytest.raises(ConfigError, match="grasps_per_object"):
+        DatasetConfig(grasps_per_object=0)
+    with pytest.raises(ConfigError, match="noise"):
+        DatasetConfig(noise="loud")
+    with pytest.raises(ConfigError, match="unique"):
+        generate_dataset([MeshSpec("a", tmp_path / "a.obj")] * 2, tmp_path / "o", TINY)
+    with pytest.raises(ConfigError, match="backend"):
+        generate_dataset([MeshSpec("a", tmp_path / "a.obj")], tmp_path / "o", TINY,
+                         backend="spark")
