@@ -19,6 +19,7 @@ COMMANDS = {
     "plan": ("suctionkit.cli.plan", "plan a suction grasp on a depth image"),
     "inspect": ("suctionkit.cli.inspect", "open the browser inspector (viser)"),
     "objects": ("suctionkit.cli.objects", "generate, list and show object sets"),
+    "dataset": ("suctionkit.cli.dataset", "generate, describe and show Dex-Net 3.0 datasets"),
     "train": ("suctionkit.cli.train", "train a GQ-CNN on a tensor dataset"),
 }
 

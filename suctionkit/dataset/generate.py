@@ -922,7 +922,9 @@ def write_card(out_dir: Path, data: dict, objects: list[dict]) -> None:
             continue
         lines.append(f"| {o['label']} | {o['name']} | {o['class']} | {o['split']} | "
                      f"{o['datapoints']} | {o['source']} |")
-    if data["skipped_objects"]:
+    files = card.get("skipped_files", [])
+    if data["skipped_objects"] or files:
         lines += ["", "## Skipped objects", ""]
         lines += [f"- `{k}`: {v}" for k, v in sorted(data["skipped_objects"].items())]
+        lines += [f"- `{f}`: {reason}" for f, reason in files]
     write_bytes_atomic(out_dir / "README.md", ("\n".join(lines) + "\n").encode())

@@ -1,0 +1,139 @@
+"""Named dataset configurations: which objects, and how much of each.
+
+The presets follow the project's data discipline (DESIGN.md): training objects are generated
+objects with new seeds and pybullet's ``random_urdfs`` 000-799, validation objects another seed
+and 800-899; ``random_urdfs`` 900-999 and the bundled ``fixtures/objects`` (seed 0, the test set)
+are never used. The object-wise validation split of a preset's dataset is exactly its
+validation objects, so a model's object-wise figure is measured on objects it never saw.
+
+``dexnet3``
+    All three classes: 300 generated training objects (seed 1) and ``random_urdfs`` 000-399;
+    75 generated validation objects (seed 2) and 800-899. 700 / 175 objects: an 80/20
+    object-wise split. 100 grasps per object, 3 stable poses, 3 images per pose.
+``dexnet3-adv``
+    Adversarial-like generated objects only (the paper's ablation that trains on adversarial
+    objects): 160 training objects (seed 3) and 40 validation objects (seed 4), 150 grasps, 3
+    stable poses, 5 images per pose.
+
+Sizes were chosen so that generation takes minutes and a model trains within the hour on two
+CPU cores (issue 12); the paper's Dex-Net 3.0 is larger (2.8 M datapoints, 1,500 objects).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from suctionkit.dataset.generate import DatasetConfig
+from suctionkit.errors import ConfigError, did_you_mean
+
+log = logging.getLogger(__name__)
+
+TEST_RANDOM_URDFS = range(900, 1000)
+"""pybullet ``random_urdfs`` held out as test objects: never in a dataset."""
+
+
+@dataclass(frozen=True)
+class ObjectSource:
+    """One group of a preset's objects.
+
+    Attributes
+    ----------
+    kind : ``"generated"`` or ``"random_urdfs"``
+    role : ``"train"`` or ``"val"``
+    seed, count : int
+        Generated objects: the seed and number (spread over ``classes`` in turn).
+    classes : tuple of str
+    start, stop : int
+        ``random_urdfs`` ``start`` to ``stop - 1``.
+    """
+
+    kind: str
+    role: str
+    seed: int = 0
+    count: int = 0
+    classes: tuple[str, ...] = ("basic", "typical", "adversarial")
+    start: int = 0
+    stop: int = 0
+
+    def __post_init__(self) -> None:
+        if self.kind == "generated" and self.seed == 0:
+            raise ConfigError("generated objects with seed 0 are the bundled test set")
+        if self.kind == "random_urdfs" and set(range(self.start, self.stop)) & set(
+            TEST_RANDOM_URDFS
+        ):
+            raise ConfigError("random_urdfs 900-999 are test objects and never in a dataset")
+
+
+@dataclass(frozen=True)
+class Preset:
+    name: str
+    description: str
+    config: DatasetConfig
+    sources: tuple[ObjectSource, ...] = field(default_factory=tuple)
+
+
+PRESETS = {
+    "dexnet3": Preset(
+        "dexnet3",
+        "Dex-Net 3.0-style: generated objects of all three classes and pybullet random_urdfs",
+        DatasetConfig(grasps_per_object=100, stable_poses=3, images_per_pose=3, seed=0),
+        (
+            ObjectSource("generated", "train", seed=1, count=300),
+            ObjectSource("random_urdfs", "train", start=0, stop=400),
+            ObjectSource("generated", "val", seed=2, count=75),
+            ObjectSource("random_urdfs", "val", start=800, stop=900),
+        ),
+    ),
+    "dexnet3-adv": Preset(
+        "dexnet3-adv",
+        "adversarial-like generated objects only (the paper's Adversarial-trained ablation)",
+        DatasetConfig(grasps_per_object=150, stable_poses=3, images_per_pose=5, seed=0),
+        (
+            ObjectSource("generated", "train", seed=3, count=160, classes=("adversarial",)),
+            ObjectSource("generated", "val", seed=4, count=40, classes=("adversarial",)),
+        ),
+    ),
+}
+
+
+def get_preset(name: str) -> Preset:
+    try:
+        return PRESETS[name]
+    except KeyError:
+        raise ConfigError(
+            f"unknown dataset preset {name!r}{did_you_mean(name, PRESETS)}; "
+            f"presets: {sorted(PRESETS)}"
+        ) from None
+
+
+def build_preset_objects(preset: Preset, folder: str | Path, repair: str | None = None):
+    """The specs of a preset's objects, writing its generated objects under ``folder``.
+
+    Generated objects go to ``folder/<role>_s<seed>/`` (rebuilt only if missing; generation
+    is deterministic). Returns ``(specs, val_names)``.
+    """
+    from suctionkit.objects import generate_objects, load_object_folder, load_pybullet_objects
+    from suctionkit.repair import DEFAULT_REPAIR
+
+    repair = repair or DEFAULT_REPAIR
+    folder = Path(folder)
+    specs, val_names = [], []
+    for source in preset.sources:
+        if source.kind == "generated":
+            out = folder / f"{source.role}_s{source.seed}"
+            if not (out / "manifest.json").exists():
+                log.info("generating %d objects (seed %d) in %s", source.count, source.seed, out)
+                generate_objects(out, seed=source.seed, count=source.count,
+                                 classes=source.classes)
+            group = list(load_object_folder(out, repair=repair))
+        elif source.kind == "random_urdfs":
+            names = [f"random_{i:03d}" for i in range(source.start, source.stop)]
+            group = list(load_pybullet_objects(names, repair=repair))
+        else:
+            raise ConfigError(f"unknown object source kind {source.kind!r}")
+        specs += group
+        if source.role == "val":
+            val_names += [s.name for s in group]
+    return specs, val_names

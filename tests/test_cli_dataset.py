@@ -1,0 +1,55 @@
+"""``suctionkit dataset generate|info|show`` end to end on a tiny folder of meshes."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+from dataset_helpers import write_tiny_objects
+
+from suctionkit.cli import main
+from suctionkit.dataset import open_dataset
+
+
+def test_generate_info_show(tmp_path, capsys):
+    write_tiny_objects(tmp_path / "objects", broken=True)
+    out = tmp_path / "out"
+    args = ["dataset", "generate", "--objects", str(tmp_path / "objects"), "--out", str(out),
+            "--grasps-per-object", "80", "--stable-poses", "2", "--images-per-pose", "2",
+            "--seed", "1", "--workers", "1", "--no-progress"]
+    assert main(args) == 0
+    captured = capsys.readouterr()
+    assert "datapoints from 3 objects" in captured.out and "positive fraction" in captured.out
+    assert "broken.obj" in captured.err
+    ds = open_dataset(out)
+    labels = ds.load_field("seal").astype(bool) & (
+        ds.load_field("robust_suction_wrench_resistance") > 0.2)
+    assert labels.any() and not labels.all()
+    card = (out / "README.md").read_text()
+    assert "suctionkit dataset generate" in card and "broken.obj" in card
+    assert json.loads((out / "config.json").read_text())["generation"]["config"]["seed"] == 1
+
+    # The same folder again without --resume is refused; with --resume it is already complete.
+    assert main(args) == 2
+    assert "--resume" in capsys.readouterr().err
+    assert main(args + ["--resume"]) == 0
+    assert "0 tasks run" in capsys.readouterr().out
+    # Another configuration is refused even with --resume.
+    other = [("2" if a == "1" and args[i - 1] == "--seed" else a) for i, a in enumerate(args)]
+    assert main(other + ["--resume"]) == 2
+    assert "another configuration" in capsys.readouterr().err
+
+    assert main(["dataset", "info", str(out)]) == 0
+    info = capsys.readouterr().out
+    assert f"{ds.num_datapoints:,} datapoints" in info and "split object_wise" in info
+    png = tmp_path / "grid.png"
+    assert main(["dataset", "show", str(out), "--out", str(png), "--count", "4"]) == 0
+    assert png.stat().st_size > 5000
+    import matplotlib.image
+
+    assert np.asarray(matplotlib.image.imread(png)).std() > 0.05
+
+
+def test_info_names_a_folder_that_is_not_a_dataset(tmp_path, capsys):
+    assert main(["dataset", "info", str(tmp_path)]) == 2
+    assert "no tensors/" in capsys.readouterr().err
