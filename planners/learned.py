@@ -29,6 +29,7 @@ import logging
 import os
 import threading
 import warnings
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -86,6 +87,24 @@ def load_planner_model(weights):
     mtime = w.stat().st_mtime if w.exists() else -1.0
     with _lock:
         return _load_cached(str(Path(weights)), mtime)
+
+
+@contextmanager
+def torch_threads(n: int | None):
+    """Run torch with ``n`` intra-op threads (None: leave the setting), restoring it after."""
+    from suctionkit.errors import require
+
+    torch = require("torch", "learn")
+
+    if n is None:
+        yield
+        return
+    before = torch.get_num_threads()
+    torch.set_num_threads(int(n))
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
 
 
 @dataclass
@@ -194,7 +213,19 @@ class LearnedPlanner(Planner):
         "weights": _weights_constraint(),
         "max_approach_angle_deg": real_in(0.0, 90.0),
         "margin_px": non_negative_int(),
+        "num_threads": Constraint(
+            lambda v: v is None or (isinstance(v, int) and not isinstance(v, bool) and v > 0),
+            "None (torch's setting) or a positive integer",
+        ),
     }
+
+    def plan(self, obs, rng=None):
+        with torch_threads(self.num_threads):
+            return super().plan(obs, rng)
+
+    def rank(self, obs, grasps):
+        with torch_threads(self.num_threads):
+            return super().rank(obs, grasps)
 
     def weights_path(self) -> Path:
         """The checkpoint this planner uses (the shipped one when ``weights`` is None)."""
@@ -250,6 +281,10 @@ class GQCNNPlanner(LearnedPlanner):
         Largest angle between approach and optical axis (the dataset's limit).
     margin_px : int
         Candidates keep this far from the image border.
+    num_threads : int or None
+        Torch threads while planning (restored after). One thread is as fast for these small
+        batches and does not stall when every core already runs a planner (the evaluation's
+        worker pool); None leaves torch's setting.
     """
 
     _parameter_constraints = {
@@ -273,6 +308,7 @@ class GQCNNPlanner(LearnedPlanner):
         gmm_reg_covar: float = 0.01,
         max_approach_angle_deg: float = 30.0,
         margin_px: int = 8,
+        num_threads: int | None = 1,
     ):
         self.weights = weights
         self.num_seed_samples = num_seed_samples
@@ -283,6 +319,7 @@ class GQCNNPlanner(LearnedPlanner):
         self.gmm_reg_covar = gmm_reg_covar
         self.max_approach_angle_deg = max_approach_angle_deg
         self.margin_px = margin_px
+        self.num_threads = num_threads
 
     def _sample_candidates(self, obs, context: LearnedContext, rng) -> SuctionGrasps:
         from sklearn.exceptions import ConvergenceWarning
@@ -370,7 +407,7 @@ class FCGQCNNPlanner(LearnedPlanner):
         ``upsample ** 2`` passes per bin.
     grid_px : int
         Candidates are the qualifying object pixels on a grid of this spacing (image pixels).
-    max_approach_angle_deg, margin_px
+    max_approach_angle_deg, margin_px, num_threads
         As for ``gqcnn``.
     """
 
@@ -389,6 +426,7 @@ class FCGQCNNPlanner(LearnedPlanner):
         grid_px: int = 3,
         max_approach_angle_deg: float = 30.0,
         margin_px: int = 8,
+        num_threads: int | None = 1,
     ):
         self.weights = weights
         self.num_angles = num_angles
@@ -396,6 +434,7 @@ class FCGQCNNPlanner(LearnedPlanner):
         self.grid_px = grid_px
         self.max_approach_angle_deg = max_approach_angle_deg
         self.margin_px = margin_px
+        self.num_threads = num_threads
 
     def fc_model(self):
         """The fully convolutional form of the checkpoint's network (cached)."""
