@@ -134,12 +134,14 @@ class EvalResult:
 
 
 def dataset_setting(config: dict, key: str, default=None):
-    """``config[key]``, else the first nested dict's ``key`` (configs differ in nesting)."""
-    if key in config:
-        return config[key]
-    for value in config.values():
-        if isinstance(value, dict) and key in value:
-            return value[key]
+    """``config[key]``, else the shallowest nested dict's ``key`` (configs differ in nesting:
+    ours keep the generation settings under ``generation.config``, the preset under ``card``)."""
+    level = [config]
+    while level:
+        for d in level:
+            if key in d:
+                return d[key]
+        level = [v for d in level for v in d.values() if isinstance(v, dict)]
     return default
 
 
@@ -516,6 +518,12 @@ def train(
     return json.loads((out / "model.json").read_text())
 
 
+def _default_cup() -> dict:
+    from suctionkit.cup import SuctionCup
+
+    return {"source": "suctionkit.cup.SuctionCup() defaults", **SuctionCup().to_dict()}
+
+
 def _make_card(
     model, ds, dataset, config, threshold, command, history, results, train_idx, val_sets
 ) -> dict:
@@ -539,7 +547,7 @@ def _make_card(
     return create_card(
         model,
         camera=camera,
-        cup=dataset_setting(cfg, "cup", {"note": "suctionkit.cup.SuctionCup() defaults"}),
+        cup=dataset_setting(cfg, "cup", None) or _default_cup(),
         label={
             "rule": "seal and robust_suction_wrench_resistance > threshold",
             "threshold": threshold,
