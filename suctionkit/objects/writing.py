@@ -103,7 +103,6 @@ def generate_objects(
     MeshError
         If any object fails its checks; nothing of that object is written.
     """
-    from suctionkit.mesh import load_object
 
     out = Path(out)
     if count is None:
@@ -125,53 +124,15 @@ def generate_objects(
         recipes = [r for r in recipes if r.name in set(names)]
     entries, objects = [], {}
     for recipe in recipes:
-        mesh = create_mesh(recipe.generator, recipe.params)
-        check_object(mesh, recipe, limits)
-        rel = Path(recipe.object_class) / f"{recipe.name}.obj"
-        text = to_obj_text(
-            mesh,
-            header=[
-                f"suctionkit {'bundled' if count is None else 'generated'} object "
-                f"{recipe.name} ({recipe.object_class})",
-                f"generator {recipe.generator} version {GENERATOR_VERSION}; units m; "
-                "origin at the centre of mass",
-            ],
-        )
-        if len(text.encode()) > limits.max_file_bytes:
-            raise MeshError(
-                f"{rel}: {len(text.encode())} bytes; at most {limits.max_file_bytes} accepted"
-            )
-        (out / recipe.object_class).mkdir(parents=True, exist_ok=True)
-        write_atomic(out / rel, text)
-        loaded = load_object(
-            out / rel,
-            mass_kg=recipe.mass_kg,
-            density_kg_m3=recipe.density_kg_m3,
-            name=recipe.name,
-        )
-        if abs(loaded.trimesh.volume - mesh.volume) > 1e-6 * mesh.volume + 1e-12:
-            (out / rel).unlink()
-            raise MeshError(f"{rel}: volume changed when read back; the file was removed")
+        try:
+            entry, loaded = _write_recipe(out, recipe, limits, count is None)
+        except MeshError as exc:
+            if count is None:
+                raise  # the bundled sets are exact: every object must be written
+            # A new variant that does not survive writing is dropped, not the whole set.
+            log.warning("skipping generated object %s: %s", recipe.name, exc)
+            continue
         objects[recipe.name] = loaded
-        entry = {
-            "name": recipe.name,
-            "class": recipe.object_class,
-            "file": rel.as_posix(),
-        }
-        if recipe.mass_kg is not None:
-            entry["mass_kg"] = recipe.mass_kg
-        else:
-            entry["density_kg_m3"] = recipe.density_kg_m3
-        entry.update(
-            generator=recipe.generator,
-            params=recipe.params,
-            computed={
-                "mass_kg": round(loaded.mass_kg, 5),
-                "volume_m3": float(f"{loaded.trimesh.volume:.6g}"),
-                "extents_m": np.round(loaded.extents, 5).tolist(),
-                "num_faces": int(loaded.num_faces),
-            },
-        )
         entries.append(entry)
         log.info(
             "%s/%s: %d faces, %.0f g, extents %s mm",
@@ -192,3 +153,56 @@ def generate_objects(
     }
     write_atomic(out / MANIFEST_NAME, to_manifest_text(manifest))
     return manifest, objects
+
+
+def _write_recipe(out: Path, recipe, limits: Limits, bundled: bool):
+    """Build, check and write one object; returns its manifest entry and the loaded object."""
+    from suctionkit.mesh import load_object
+
+    mesh = create_mesh(recipe.generator, recipe.params)
+    check_object(mesh, recipe, limits)
+    rel = Path(recipe.object_class) / f"{recipe.name}.obj"
+    text = to_obj_text(
+        mesh,
+        header=[
+            f"suctionkit {'bundled' if bundled else 'generated'} object "
+            f"{recipe.name} ({recipe.object_class})",
+            f"generator {recipe.generator} version {GENERATOR_VERSION}; units m; "
+            "origin at the centre of mass",
+        ],
+    )
+    if len(text.encode()) > limits.max_file_bytes:
+        raise MeshError(
+            f"{rel}: {len(text.encode())} bytes; at most {limits.max_file_bytes} accepted"
+        )
+    (out / recipe.object_class).mkdir(parents=True, exist_ok=True)
+    write_atomic(out / rel, text)
+    loaded = load_object(
+        out / rel,
+        mass_kg=recipe.mass_kg,
+        density_kg_m3=recipe.density_kg_m3,
+        name=recipe.name,
+    )
+    if abs(loaded.trimesh.volume - mesh.volume) > 1e-6 * mesh.volume + 1e-12:
+        (out / rel).unlink()
+        raise MeshError(f"{rel}: volume changed when read back; the file was removed")
+    entry = {
+        "name": recipe.name,
+        "class": recipe.object_class,
+        "file": rel.as_posix(),
+    }
+    if recipe.mass_kg is not None:
+        entry["mass_kg"] = recipe.mass_kg
+    else:
+        entry["density_kg_m3"] = recipe.density_kg_m3
+    entry.update(
+        generator=recipe.generator,
+        params=recipe.params,
+        computed={
+            "mass_kg": round(loaded.mass_kg, 5),
+            "volume_m3": float(f"{loaded.trimesh.volume:.6g}"),
+            "extents_m": np.round(loaded.extents, 5).tolist(),
+            "num_faces": int(loaded.num_faces),
+        },
+    )
+    return entry, loaded
