@@ -131,3 +131,36 @@ def test_fc_planner_refuses_a_same_padded_network(obs, tmp_path):
     save_model(tmp_path / "paper", GQCNN("gqcnn-3.0"))
     with pytest.raises(ConfigError, match="valid"):
         FCGQCNNPlanner(weights=str(tmp_path / "paper")).plan(obs, rng=0)
+
+
+def test_inspector_shows_the_thumbnail_the_network_saw(random_weights):
+    import planners
+    from suctionkit.inspector.app import Inspector, compute_network_input
+    from suctionkit.mesh import create_box
+
+    planners.register("gqcnn_random_test", GQCNNPlanner, overwrite=True)
+    box = create_box((0.07, 0.05, 0.03), mass_kg=0.2, name="box_cube")
+    params = {"gqcnn_random_test": {"weights": random_weights}}
+    try:
+        inspector = Inspector(
+            box,
+            planner="gqcnn_random_test",
+            port=0,
+            seed=5,
+            run_config={"planner_params": params},
+        )
+        try:
+            c = inspector.candidates
+            assert c.error == "" and len(c) > 0
+            assert inspector.gui_network_input.visible
+            image = compute_network_input(
+                inspector.scene, "gqcnn_random_test", c.grasps[c.chosen : c.chosen + 1],
+                params["gqcnn_random_test"],
+            )  # fmt: skip
+            assert image.shape == (128, 128, 3) and image.dtype == np.uint8
+            inspector.gui_planner.value = "planarity_centroid"  # no network: hidden
+            assert not inspector.gui_network_input.visible
+        finally:
+            inspector.close()
+    finally:
+        planners.unregister("gqcnn_random_test")

@@ -296,6 +296,21 @@ def compute_candidates(
     return CandidateSet(grasps, index, order, planner, error, recorded is not None)
 
 
+def compute_network_input(
+    scene: InspectorScene, planner: str, grasp: SuctionGrasps, params: dict | None = None
+) -> np.ndarray | None:
+    """The depth thumbnail a learned planner's network sees for ``grasp`` (world frame), as an
+    RGB image, or None for planners without one (only the GQ-CNN planners have ``thumbnails``)."""
+    import planners
+
+    p = planners.create(planner, **(params or {}))
+    if not hasattr(p, "thumbnails") or len(grasp) == 0:
+        return None
+    thumb = p.thumbnails(create_observation(scene, p), grasp)[0]
+    rgb = drawing.colorize_depth(thumb)
+    return np.repeat(np.repeat(rgb, 4, axis=0), 4, axis=1)  # 32 px -> 128 px, nearest
+
+
 def merge_chosen(candidates: SuctionGrasps, chosen: SuctionGrasps, atol_m: float = 1e-9):
     """Find ``chosen`` (a batch of 0 or 1) among ``candidates``, prepending it if absent.
 
@@ -550,6 +565,10 @@ class Inspector:
                 initial_value=float(np.clip(self.cup.radius_m, lo, hi) * 1e3),
             )
             self.gui_seal_text = gui.add_markdown("")
+            self.gui_network_input = gui.add_image(
+                np.zeros((128, 128, 3), np.uint8), label="network input", format="png",
+                visible=False,
+            )  # fmt: skip
             self.gui_candidate.on_update(lambda _: self._locked(self._update_seal))
             self.gui_chosen.on_click(lambda _: self._locked(self._select_chosen))
             self.gui_zoom.on_click(lambda _: self._locked(self.zoom_to_selected))
@@ -637,6 +656,7 @@ class Inspector:
         if accepts_cup(planner):
             params["cup"] = self.cup
         recorded = trial.grasp if reproduce else None
+        self._plan_params = params
         self.candidates = compute_candidates(self.scene, planner, rng, params, recorded)
         if not same_draw:
             self._seal_seed = int(self._rng.integers(2**31))
@@ -814,6 +834,20 @@ class Inspector:
             "/selected/contact", radius=0.08 * r, color=CONTACT_RGB, position=grasp.points[0]
         )
         self.gui_seal_text.content = self._selected_report(grasp, index)
+        self._show_network_input(grasp)
+
+    def _show_network_input(self, grasp: SuctionGrasps) -> None:
+        """The learned planners' thumbnail of the selected grasp (hidden for other planners)."""
+        try:
+            image = compute_network_input(
+                self.scene, str(self.gui_planner.value), grasp, getattr(self, "_plan_params", {})
+            )
+        except Exception as exc:  # display only: never stop the inspector
+            log.warning("network input not shown: %s: %s", type(exc).__name__, exc)
+            image = None
+        self.gui_network_input.visible = image is not None
+        if image is not None:
+            self.gui_network_input.image = image
 
     def _selected_report(self, grasp: SuctionGrasps, index: int) -> str:
         c = self.candidates
