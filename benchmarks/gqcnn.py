@@ -1,7 +1,7 @@
 """GQ-CNN cost and accuracy: the architecture ablation, and the learned planners' plan times.
 
 Cost (always): for each architecture, parameters, multiply-adds per thumbnail, inference
-thumbnails/s (batch 1024, batch norm folded) and training samples/s (batch 64, SGD step with the
+thumbnails/s (batch 256, batch norm folded) and training samples/s (batch 64, SGD step with the
 online noise and flips), with 1 and 2 torch threads; then the median plan time of ``gqcnn``
 (CEM) and ``fc_gqcnn`` on 640 x 480 scenes (primitive objects on the table, the paper's camera
 distribution and depth noise; not the bundled test objects).
@@ -34,6 +34,10 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 
+INFER_BATCH = 256
+"""Thumbnails per inference call (about what one CEM iteration scores)."""
+
+
 def machine() -> dict:
     return {
         "platform": platform.platform(),
@@ -44,7 +48,6 @@ def machine() -> dict:
 
 
 def rate(fn, items: int, seconds: float = 1.5) -> float:
-    fn()
     fn()
     start = time.perf_counter()
     calls = 0
@@ -66,8 +69,8 @@ def measure_architecture(name: str, threads: int) -> dict:
     model = GQCNN(name)
     model.set_normalization(0.6, 0.02, [0.6, 0.0], [0.05, 0.3])
     fused = fuse_for_inference(model)
-    x = 0.6 + 0.01 * torch.rand(1024, 1, 32, 32)
-    p = torch.stack([0.6 + 0.01 * torch.rand(1024), 0.3 * torch.rand(1024)], 1)
+    x = 0.6 + 0.01 * torch.rand(INFER_BATCH, 1, 32, 32)
+    p = torch.stack([0.6 + 0.01 * torch.rand(INFER_BATCH), 0.3 * torch.rand(INFER_BATCH)], 1)
 
     def infer():
         with torch.inference_mode():
@@ -91,7 +94,7 @@ def measure_architecture(name: str, threads: int) -> dict:
         "threads": threads,
         "parameters": count_parameters(model),
         "macs_per_thumbnail": count_macs(model.spec),
-        "inference_thumbnails_per_s": rate(infer, 1024),
+        "inference_thumbnails_per_s": rate(infer, INFER_BATCH),
         "training_samples_per_s": rate(step, 64),
     }
 

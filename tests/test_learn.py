@@ -363,3 +363,18 @@ def test_cli_train_records_the_command_and_exports(tiny_dataset, tmp_path, capsy
     assert "--seed 2" in card["training"]["command"] and card["training"]["seed"] == 2
     assert main(["train", "--dataset", str(tmp_path / "nope"), "--out", str(out)]) == 2
     assert "is not a folder" in capsys.readouterr().err
+
+
+def test_trains_on_the_authors_layout_without_a_seal_field(tmp_path):
+    """The authors' Dex-Net 3.0 tensors have no ``seal`` field and their own config keys; the
+    label is then ``robust_suction_wrench_resistance > threshold``."""
+    from suctionkit.dataset import open_dataset, write_dataset
+
+    ours = open_dataset(make_tiny_dataset(tmp_path / "ours", n=300))
+    fields = [f for f in ours.fields if f != "seal"]
+    arrays = {f: ours.load_field(f) for f in fields}
+    splits = {name: ours.split(name) for name in ("image_wise", "object_wise")}
+    write_dataset(tmp_path / "authors", arrays, {"dataset_dir": "x"}, 1000, splits)
+    card = train(tmp_path / "authors", tmp_path / "run", TrainConfig(epochs=1, num_threads=1))
+    assert card["label"]["threshold"] == 0.2  # no label_threshold in their config: default
+    assert set(card["metrics"]["val_accuracy"]) == {"image_wise", "object_wise"}

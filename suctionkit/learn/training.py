@@ -145,9 +145,18 @@ def dataset_setting(config: dict, key: str, default=None):
     return default
 
 
-def compute_labels(quality: np.ndarray, seal: np.ndarray, threshold: float) -> np.ndarray:
-    """The binary label ``seal & (quality > threshold)`` as int64 (0/1)."""
-    return ((np.asarray(seal) > 0) & (np.asarray(quality) > threshold)).astype(np.int64)
+def compute_labels(quality: np.ndarray, seal: np.ndarray | None, threshold: float) -> np.ndarray:
+    """The binary label ``seal & (quality > threshold)`` as int64 (0/1). The authors' datasets
+    have no ``seal`` field (their label is ``quality > threshold``): pass None."""
+    label = np.asarray(quality) > threshold
+    if seal is not None:
+        label &= np.asarray(seal) > 0
+    return label.astype(np.int64)
+
+
+def _label_fields(ds) -> list[str]:
+    fields = [IMAGE_FIELD, POSE_FIELD, QUALITY_FIELD]
+    return fields + [SEAL_FIELD] if SEAL_FIELD in ds.fields else fields
 
 
 def select_indices(ds, split: str) -> tuple[np.ndarray, dict[str, np.ndarray]]:
@@ -230,11 +239,13 @@ def evaluate(
 
     model.eval()
     probs, labels, losses = [], [], []
-    fields = [IMAGE_FIELD, POSE_FIELD, QUALITY_FIELD, SEAL_FIELD]
+    fields = _label_fields(ds)
     with torch.inference_mode():
         for batch in ds.iter_batches(indices, fields, batch_size=batch_size):
             images, poses = _batch_tensors(batch)
-            y = torch.from_numpy(compute_labels(batch[QUALITY_FIELD], batch[SEAL_FIELD], threshold))
+            y = torch.from_numpy(
+                compute_labels(batch[QUALITY_FIELD], batch.get(SEAL_FIELD), threshold)
+            )
             logits = model(images, poses)
             losses.append(float(F.cross_entropy(logits, y, reduction="sum")))
             probs.append(torch.softmax(logits, dim=1)[:, 1].numpy())
@@ -397,9 +408,7 @@ def train(
     config = TrainConfig() if config is None else config
     out = Path(out_dir)
     ds = open_dataset(dataset)
-    missing = [
-        f for f in (IMAGE_FIELD, POSE_FIELD, QUALITY_FIELD, SEAL_FIELD) if f not in ds.fields
-    ]
+    missing = [f for f in (IMAGE_FIELD, POSE_FIELD, QUALITY_FIELD) if f not in ds.fields]
     if missing:
         raise ConfigError(f"dataset {dataset} lacks the field(s) {missing}; it has {ds.fields}")
     threshold = config.threshold
@@ -446,7 +455,7 @@ def train(
             start_epoch, step, history = info["epoch"], info["step"], info["history"]
             log.info("resuming %s after epoch %d", out, start_epoch)
     steps_per_epoch = math.ceil(len(train_idx) / config.batch_size)
-    fields = [IMAGE_FIELD, POSE_FIELD, QUALITY_FIELD, SEAL_FIELD]
+    fields = _label_fields(ds)
     results: dict[str, EvalResult] = {}
     for epoch in range(start_epoch, config.epochs):
         model.train()
@@ -470,7 +479,9 @@ def train(
         )
         for batch in bar:
             images, poses = _batch_tensors(batch)
-            y = torch.from_numpy(compute_labels(batch[QUALITY_FIELD], batch[SEAL_FIELD], threshold))
+            y = torch.from_numpy(
+                compute_labels(batch[QUALITY_FIELD], batch.get(SEAL_FIELD), threshold)
+            )
             if config.noise:
                 images, poses = add_depth_noise(images, poses, gen)
             if config.symmetrize:
