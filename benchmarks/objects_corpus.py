@@ -28,7 +28,7 @@ RESULTS = Path(__file__).resolve().parent / "results" / "objects_corpus.json"
 
 def _kind(step: str) -> str:
     """A repair step without its numbers ("merged 12 duplicate vertices" -> "merged N ...")."""
-    return re.sub(r"\d+(\.\d+)?(e-?\d+)?", "N", step)
+    return re.sub(r"(?<![a-z])\d+(\.\d+)?(e-?\d+)?(?![a-z])", "N", step)
 
 
 def _cause(message: str) -> str:

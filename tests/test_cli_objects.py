@@ -63,3 +63,27 @@ def test_evaluate_a_folder_of_mixed_meshes_with_a_broken_one(tmp_path, capsys):
     report = (out / "report.md").read_text()
     assert "Skipped object files" in report and "cracked.obj" in report
     assert "unclassified" in captured.out  # its own class in the results table
+
+
+def test_inspect_opens_an_object_of_a_folder(tmp_path, monkeypatch):
+    import argparse
+
+    pytest.importorskip("viser")
+    from suctionkit.cli import inspect
+    from suctionkit.inspector import app
+
+    shown = {}
+
+    class FakeInspector:
+        def __init__(self, obj=None, **kwargs):
+            shown["obj"] = obj
+
+    monkeypatch.setattr(app, "Inspector", FakeInspector)
+    trimesh.creation.box((0.05, 0.04, 0.03)).export(tmp_path / "a_box.stl")
+    trimesh.creation.icosphere(2, 0.02).export(tmp_path / "ball.obj")
+    parser = argparse.ArgumentParser()
+    inspect.add_arguments(parser)
+    inspect.create_inspector(parser.parse_args(["--objects", str(tmp_path)]))
+    assert shown["obj"].name == "a_box"
+    inspect.create_inspector(parser.parse_args(["--objects", str(tmp_path), "ball"]))
+    assert shown["obj"].name == "ball"

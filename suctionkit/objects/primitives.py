@@ -28,24 +28,29 @@ def from_manifold(solid):
 
 
 def union(meshes):
+    """The boolean union of closed meshes (manifold3d)."""
     return trimesh_module().boolean.union(list(meshes), engine="manifold")
 
 
 def difference(mesh, cutters):
+    """``mesh`` minus every cutter (manifold3d)."""
     return trimesh_module().boolean.difference([mesh, *cutters], engine="manifold")
 
 
 def intersection(meshes):
+    """The boolean intersection of closed meshes (manifold3d)."""
     return trimesh_module().boolean.intersection(list(meshes), engine="manifold")
 
 
 def translated(mesh, offset):
+    """A copy moved by ``offset`` (3,) metres."""
     mesh = mesh.copy()
     mesh.apply_translation(np.asarray(offset, dtype=np.float64))
     return mesh
 
 
 def rotated(mesh, angle_rad: float, axis):
+    """A copy rotated by ``angle_rad`` about ``axis`` through the origin."""
     trimesh = trimesh_module()
     mesh = mesh.copy()
     mesh.apply_transform(trimesh.transformations.rotation_matrix(angle_rad, axis))
@@ -53,6 +58,7 @@ def rotated(mesh, angle_rad: float, axis):
 
 
 def box(extents_m, center_m=(0.0, 0.0, 0.0)):
+    """An axis-aligned box of ``extents_m`` (3,) centred on ``center_m``."""
     return translated(trimesh_module().creation.box(extents=extents_m), center_m)
 
 
@@ -84,12 +90,14 @@ def polygon(points_xy):
 
 
 def rect(size_xy, center_xy=(0.0, 0.0)):
+    """A rectangle profile of ``size_xy`` centred on ``center_xy`` (a ``CrossSection``)."""
     import manifold3d
 
     return manifold3d.CrossSection.square(tuple(size_xy), center=True).translate(tuple(center_xy))
 
 
 def circle(radius_m, segments, center_xy=(0.0, 0.0)):
+    """A circle profile (a regular ``segments``-gon) centred on ``center_xy``."""
     import manifold3d
 
     return manifold3d.CrossSection.circle(radius_m, int(segments)).translate(tuple(center_xy))

@@ -182,7 +182,12 @@ def create_urdf_object(
 
     data = Path(params["data_root"])
     reasons = []
-    for kind in ("visual", "collision"):
+    # A closed collision geometry is a better object than the convex hull of an open visual
+    # one: the hull is only tried once neither geometry closes under "auto".
+    attempts = [(kind, "auto" if repair == "hull" else repair) for kind in ("visual", "collision")]
+    if repair == "hull":
+        attempts += [("visual", "hull"), ("collision", "hull")]
+    for kind, mode in attempts:
         entries = params.get(kind, [])
         if not entries:
             continue
@@ -193,7 +198,7 @@ def create_urdf_object(
                 name=name,
                 mass_kg=mass_kg,
                 source=source,
-                repair=repair,
+                repair=mode,
                 compute_poses=compute_poses,
             )
         except (MeshError, ValueError, OSError) as exc:
