@@ -378,3 +378,22 @@ def test_trains_on_the_authors_layout_without_a_seal_field(tmp_path):
     card = train(tmp_path / "authors", tmp_path / "run", TrainConfig(epochs=1, num_threads=1))
     assert card["label"]["threshold"] == 0.2  # no label_threshold in their config: default
     assert set(card["metrics"]["val_accuracy"]) == {"image_wise", "object_wise"}
+
+
+def test_offset_free_network_ignores_a_constant_depth_offset_and_has_an_exact_dense_form():
+    torch.manual_seed(0)
+    model = GQCNN("gqcnn-cpu-of")
+    model.train()
+    model(*_batch(16, seed=5))
+    model.eval()
+    images, poses = _batch(4, seed=6)
+    with torch.no_grad():
+        a = model.image_features(model.normalize_images(images, poses))
+        b = model.image_features(model.normalize_images(images + 0.05, poses))
+        assert torch.allclose(a, b, atol=1e-5)
+        fc = fully_convolutional(model)
+        image = 0.6 + 0.02 * torch.rand((1, 1, 40, 40))
+        window = image[:, :, 4:36, 8:40]
+        expected = model.predict(window, poses[:1])
+        assert torch.allclose(fc.head(fc.dense_features(image)[:, :, 1, 2], poses[:1]), expected,
+                              atol=1e-5)  # fmt: skip

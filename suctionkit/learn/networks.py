@@ -26,6 +26,8 @@ from suctionkit.errors import ConfigError
 
 log = logging.getLogger(__name__)
 
+DEPTH_MODES = ("pose_stream", "subtract", "offset_free")
+
 NUM_POSE_INPUTS = 2
 """Gripper depth (m) and approach angle (rad): the authors' suction pose input (hand_poses
 columns 2 and 4)."""
@@ -75,11 +77,13 @@ class ArchitectureSpec:
         Thumbnail side in pixels.
     crop_px : int
         Side of the image crop the thumbnail was resampled from.
-    depth_mode : {"pose_stream", "subtract"}
+    depth_mode : {"pose_stream", "subtract", "offset_free"}
         ``"pose_stream"`` (the paper's): the image is normalised by global statistics and the
         gripper depth enters only through the pose stream. ``"subtract"``: the gripper depth is
         subtracted from the image first (depth relative to the contact point), and still enters
-        the pose stream.
+        the pose stream. ``"offset_free"``: the first convolution's kernels are constrained to
+        sum to zero, so the image stream ignores a constant depth offset (what ``"subtract"``
+        achieves) while a dense pass stays exact; depth enters through the pose stream.
     """
 
     name: str
@@ -173,6 +177,7 @@ ARCHITECTURES: dict[str, ArchitectureSpec] = {
         _paper("gqcnn-3.0-nolrn", "none"),
         _paper("gqcnn-3.0-bn", "bn"),
         _cpu("gqcnn-cpu-sub", depth_mode="subtract"),
+        _cpu("gqcnn-cpu-of", depth_mode="offset_free"),
         _cpu("gqcnn-cpu-wide", widths=(32, 64, 64), image_fc=256),
     )
 }
@@ -190,6 +195,32 @@ def get_architecture(name: str) -> ArchitectureSpec:
             f"unknown GQ-CNN architecture {name!r}{hint} (known: {', '.join(ARCHITECTURES)})"
         )
     return spec
+
+
+class ZeroSumConv2d(nn.Conv2d):
+    """A convolution whose every kernel sums to zero (the mean is removed from the stored
+    weight on the fly), so that adding a constant to a valid-padded input changes nothing."""
+
+    def effective_weight(self) -> torch.Tensor:
+        return self.weight - self.weight.mean(dim=(1, 2, 3), keepdim=True)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self._conv_forward(x, self.effective_weight(), self.bias)
+
+    def to_plain(self) -> nn.Conv2d:
+        """An ordinary Conv2d with the effective weight (for folding and inference)."""
+        conv = nn.Conv2d(
+            self.in_channels,
+            self.out_channels,
+            self.kernel_size,
+            padding=self.padding,
+            bias=self.bias is not None,
+        )
+        with torch.no_grad():
+            conv.weight.copy_(self.effective_weight())
+            if self.bias is not None:
+                conv.bias.copy_(self.bias)
+        return conv.train(self.training)
 
 
 class GQCNN(nn.Module):
@@ -210,7 +241,7 @@ class GQCNN(nn.Module):
         s = self.spec
         if s.padding not in ("same", "valid"):
             raise ConfigError(f"architecture {s.name!r}: padding {s.padding!r} is not same|valid")
-        if s.depth_mode not in ("pose_stream", "subtract"):
+        if s.depth_mode not in DEPTH_MODES:
             raise ConfigError(f"architecture {s.name!r}: depth_mode {s.depth_mode!r} is unknown")
         layers: list[nn.Module] = []
         channels = 1
@@ -218,8 +249,11 @@ class GQCNN(nn.Module):
             if c.norm not in ("none", "lrn", "bn"):
                 raise ConfigError(f"architecture {s.name!r}: norm {c.norm!r} is not none|lrn|bn")
             pad = c.kernel // 2 if s.padding == "same" else 0
+            conv_type = (
+                ZeroSumConv2d if (s.depth_mode == "offset_free" and not layers) else nn.Conv2d
+            )
             layers.append(
-                nn.Conv2d(channels, c.filters, c.kernel, padding=pad, bias=c.norm != "bn")
+                conv_type(channels, c.filters, c.kernel, padding=pad, bias=c.norm != "bn")
             )
             if c.norm == "bn":
                 layers.append(nn.BatchNorm2d(c.filters))
@@ -299,7 +333,7 @@ def fuse_for_inference(model: GQCNN) -> GQCNN:
     from torch.nn.utils.fusion import fuse_conv_bn_eval
 
     fused = copy.deepcopy(model).eval()
-    layers = list(fused.convs)
+    layers = [m.to_plain() if isinstance(m, ZeroSumConv2d) else m for m in fused.convs]
     out: list[nn.Module] = []
     i = 0
     while i < len(layers):
@@ -340,11 +374,11 @@ class FullyConvolutionalGQCNN(nn.Module):
                 "'valid'-padded architectures (e.g. the default 'gqcnn-cpu') have an exact fully "
                 "convolutional form"
             )
-        if model.spec.depth_mode != "pose_stream":
+        if model.spec.depth_mode == "subtract":
             raise ConfigError(
                 f"architecture {model.spec.name!r} subtracts each grasp's depth from its "
-                "thumbnail, which a shared dense pass cannot do exactly; use a 'pose_stream' "
-                "architecture for the fully convolutional form"
+                "thumbnail, which a shared dense pass cannot do exactly; use a 'pose_stream' or "
+                "'offset_free' architecture for the fully convolutional form"
             )
         self.model = fuse_for_inference(model)
         self.spec = model.spec
