@@ -28,11 +28,11 @@ from pathlib import Path
 import numpy as np
 
 from evaluation.metrics import compute_metrics
-from suctionkit.objects.classes import OBJECT_CLASSES, UNCLASSIFIED
+from suctionkit.objects.classes import IMPOSSIBLE, OBJECT_CLASSES, UNCLASSIFIED
 
 log = logging.getLogger(__name__)
 
-CLASS_ORDER = (*OBJECT_CLASSES, UNCLASSIFIED)
+CLASS_ORDER = (*OBJECT_CLASSES, IMPOSSIBLE, UNCLASSIFIED)
 
 # The paper's numbers (Mahler et al. 2018). AP and success rate in percent.
 PAPER_TABLE_III = {  # novel objects, image-based policies: class -> (AP, success rate)

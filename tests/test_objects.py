@@ -65,12 +65,12 @@ def _check_graspable(obj, entry):
 
 
 def test_manifest_lists_enough_objects_per_class():
-    counts = {c: 0 for c in ("basic", "typical", "adversarial")}
+    counts = {c: 0 for c in ("basic", "typical", "adversarial", "impossible")}
     for entry in MANIFEST["objects"]:
         counts[entry["class"]] += 1
     assert counts["basic"] >= 25
     assert counts["typical"] >= 25
-    assert counts["adversarial"] >= 8
+    assert counts["adversarial"] >= 16  # each with an attainable grasp (tests/test_attainable.py)
     assert len(ENTRIES) == len(MANIFEST["objects"]), "object names must be unique"
 
 
@@ -115,7 +115,8 @@ def test_set_names_and_sizes():
     assert {"basic", "typical", "adversarial", "all", "pybullet"} <= set(available_object_sets())
     sets = {name: load_object_set(name) for name in ("basic", "typical", "adversarial")}
     everything = load_object_set("all")
-    assert len(everything) == sum(len(s) for s in sets.values()) == len(ENTRIES)
+    possible = [e for e in ENTRIES.values() if e["class"] != "impossible"]
+    assert len(everything) == sum(len(s) for s in sets.values()) == len(possible)
     for name, oset in sets.items():
         assert all(spec.object_class == name for spec in oset)
         assert oset.names == everything.by_class(name).names
@@ -160,7 +161,7 @@ def test_tape_roll_volume_is_an_annulus():
 
 
 def test_loading_is_cached_and_specs_are_hashable_and_picklable():
-    spec = load_object_set("adversarial").spec("torus")
+    spec = load_object_set("impossible").spec("torus")
     assert load_object(spec) is load_object("torus") is spec.load()
     assert pickle.loads(pickle.dumps(spec)) == spec
     assert hash(spec) == hash(pickle.loads(pickle.dumps(spec)))
@@ -189,9 +190,10 @@ def test_generate_writes_loadable_meshes_and_manifest(tmp_path):
     manifest, objects = generate_objects(tmp_path, seed=0, names=["box_small", "torus"])
     assert [e["name"] for e in manifest["objects"]] == ["box_small", "torus"]
     oset = load_object_set("all", root=tmp_path)
-    assert oset.names == ("box_small", "torus")
-    assert (tmp_path / "adversarial" / "torus.obj").read_text() == (
-        DEFAULT_ROOT / "adversarial" / "torus.obj"
+    assert oset.names == ("box_small",)  # the torus is in the impossible set, not in "all"
+    oset = ObjectSet("both", oset.specs + load_object_set("impossible", root=tmp_path).specs)
+    assert (tmp_path / "impossible" / "torus.obj").read_text() == (
+        DEFAULT_ROOT / "impossible" / "torus.obj"
     ).read_text()
     assert oset.load("torus").mass_kg == pytest.approx(objects["torus"].mass_kg)
 

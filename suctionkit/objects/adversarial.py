@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from suctionkit.objects.classes import IMPOSSIBLE
 from suctionkit.objects.primitives import (
     box,
     cylinder,
@@ -239,16 +240,19 @@ GENERATORS = (
 
 
 def add_recipes(add, jitter, rng: np.random.Generator) -> None:
-    """Append the bundled Adversarial objects, in order.
+    """Append the bundled Adversarial objects, in order, and the ``impossible`` ones: objects of
+    the same families on which the judge accepts no grasp in 80 % of repeats under execution
+    noise (``evaluation.attainable``; the paper's Fig. 9 failure modes).
 
     ``add(name, cls, generator, density=None, mass=None, **params)`` records one recipe,
     ``jitter(dims)`` scales lengths by a random factor drawn from ``rng``; the draws must stay
     in this order for seed 0 to reproduce the bundled files.
     """
     a = "adversarial"
+    x = IMPOSSIBLE  # no grasp the judge accepts in 80 % of noisy repeats (evaluation.attainable)
     add(
         "ridged_block",
-        a,
+        x,
         "create_ridged_block",
         PRINTED,
         extents_m=[0.08, 0.06, 0.025],
@@ -257,7 +261,7 @@ def add_recipes(add, jitter, rng: np.random.Generator) -> None:
     )
     add(
         "corrugated_block",
-        a,
+        x,
         "create_corrugated_block",
         PRINTED,
         extents_m=[0.09, 0.06, 0.016],
@@ -281,7 +285,7 @@ def add_recipes(add, jitter, rng: np.random.Generator) -> None:
     add("ellipsoid", a, "create_ellipsoid", PRINTED, radii_m=[0.03, 0.02, 0.015], subdivisions=3)
     add(
         "dimpled_sphere",
-        a,
+        x,
         "create_dimpled_sphere",
         PRINTED,
         radius_m=0.024,
@@ -292,7 +296,7 @@ def add_recipes(add, jitter, rng: np.random.Generator) -> None:
     )
     add(
         "torus",
-        a,
+        x,
         "create_torus",
         PRINTED,
         major_radius_m=0.035,
@@ -314,7 +318,7 @@ def add_recipes(add, jitter, rng: np.random.Generator) -> None:
     )
     add(
         "wavy_block",
-        a,
+        x,
         "create_wavy_block",
         PRINTED,
         extents_m=[0.08, 0.08, 0.025],
@@ -324,7 +328,7 @@ def add_recipes(add, jitter, rng: np.random.Generator) -> None:
     )
     add(
         "pyramid_cluster",
-        a,
+        x,
         "create_pyramid_cluster",
         PRINTED,
         plate_extents_m=[0.084, 0.084, 0.006],
@@ -333,7 +337,7 @@ def add_recipes(add, jitter, rng: np.random.Generator) -> None:
     )
     add(
         "cone_plate",
-        a,
+        x,
         "create_cone_plate",
         PRINTED,
         plate_extents_m=[0.077, 0.077, 0.006],
@@ -365,7 +369,7 @@ def add_recipes(add, jitter, rng: np.random.Generator) -> None:
     )
     add(
         "lattice_cube",
-        a,
+        x,
         "create_perforated_block",
         PRINTED,
         extents_m=[0.05, 0.05, 0.05],
@@ -374,4 +378,88 @@ def add_recipes(add, jitter, rng: np.random.Generator) -> None:
         axes="xyz",
         sections=8,
     )
-    add("thin_rod", a, "create_rod", STEEL, radius_m=0.003, length_m=0.15, sections=16)
+    add("thin_rod", x, "create_rod", STEEL, radius_m=0.003, length_m=0.15, sections=16)
+    # Added with the impossible set (issue 10): members of the same families with few, but
+    # some, grasps the judge accepts under execution noise (``evaluation.attainable``).
+    add(
+        "corrugated_wide",
+        a,
+        "create_corrugated_block",
+        PRINTED,
+        extents_m=[0.09, 0.06, 0.016],
+        pitch_m=0.045,
+        amplitude_m=0.002,
+        samples_per_pitch=24,
+    )
+    add(
+        "wavy_gentle",
+        a,
+        "create_wavy_block",
+        PRINTED,
+        extents_m=[0.1, 0.1, 0.025],
+        wavelength_m=0.05,
+        amplitude_m=0.003,
+        grid=[37, 37],
+    )
+    add(
+        "cone_plate_sparse",
+        a,
+        "create_cone_plate",
+        PRINTED,
+        plate_extents_m=[0.077, 0.077, 0.006],
+        pitch_m=0.028,
+        cone_radius_m=0.0055,
+        cone_height_m=0.009,
+        sections=12,
+    )
+    add(
+        "dimpled_sphere_sparse",
+        a,
+        "create_dimpled_sphere",
+        PRINTED,
+        radius_m=0.03,
+        num_dimples=12,
+        dimple_radius_m=0.006,
+        dimple_depth_m=0.002,
+        subdivisions=3,
+    )
+    add("ellipsoid_long", a, "create_ellipsoid", PRINTED, radii_m=[0.045, 0.018, 0.018],
+        subdivisions=3)  # fmt: skip
+    add("ellipsoid_egg", a, "create_ellipsoid", PRINTED, radii_m=[0.03, 0.025, 0.022],
+        subdivisions=3)  # fmt: skip
+    add("ellipsoid_flat", a, "create_ellipsoid", PRINTED, radii_m=[0.04, 0.03, 0.014],
+        subdivisions=3)  # fmt: skip
+    add(
+        "dimpled_sphere_large",
+        a,
+        "create_dimpled_sphere",
+        PRINTED,
+        radius_m=0.036,
+        num_dimples=20,
+        dimple_radius_m=0.007,
+        dimple_depth_m=0.002,
+        subdivisions=3,
+    )
+    add(
+        "perforated_sparse",
+        a,
+        "create_perforated_block",
+        PRINTED,
+        extents_m=[0.1, 0.1, 0.02],
+        hole_radius_m=0.003,
+        pitch_m=0.025,
+        axes="z",
+        sections=12,
+    )
+    add(
+        "bumpy_sparse",
+        a,
+        "create_bumpy_block",
+        PRINTED,
+        extents_m=[0.08, 0.08, 0.03],
+        num_bumps=40,
+        bump_height_m=0.005,
+        bump_width_m=0.0035,
+        grid=[36, 36],
+        seed=int(rng.integers(2**31)),
+    )

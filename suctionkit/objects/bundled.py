@@ -13,7 +13,12 @@ import json
 from pathlib import Path
 
 from suctionkit.errors import ObjectSetError
-from suctionkit.objects.classes import BUNDLED_ROOT, MANIFEST_NAME, OBJECT_CLASSES
+from suctionkit.objects.classes import (
+    BUNDLED_CLASSES,
+    BUNDLED_ROOT,
+    MANIFEST_NAME,
+    OBJECT_CLASSES,
+)
 from suctionkit.objects.spec import ObjectSet, ObjectSpec
 from suctionkit.repair import DEFAULT_REPAIR
 
@@ -26,7 +31,8 @@ def load_bundled_set(
     Parameters
     ----------
     name : str
-        ``"basic"``, ``"typical"``, ``"adversarial"`` or ``"all"``.
+        ``"basic"``, ``"typical"``, ``"adversarial"``, ``"impossible"`` or ``"all"`` (the
+        first three).
     root : str or Path, optional
         Folder with ``manifest.json`` (default ``fixtures/objects``).
     repair : str
@@ -45,14 +51,16 @@ def load_bundled_set(
             f"`suctionkit objects generate --out {root}`"
         )
     specs = read_manifest(root, manifest.stat().st_mtime_ns, repair)
-    if name != "all":
+    if name == "all":  # the paper's three classes, not the impossible set
+        specs = tuple(s for s in specs if s.object_class in OBJECT_CLASSES)
+    else:
         specs = tuple(s for s in specs if s.object_class == name)
     return ObjectSet(name, specs)
 
 
 @functools.lru_cache(maxsize=16)
 def read_manifest(
-    root: Path, mtime_ns: int, repair: str = DEFAULT_REPAIR, classes=OBJECT_CLASSES
+    root: Path, mtime_ns: int, repair: str = DEFAULT_REPAIR, classes=BUNDLED_CLASSES
 ) -> tuple[ObjectSpec, ...]:
     """The specs a ``manifest.json`` lists (cached; ``mtime_ns`` makes a rewritten one read
     again).

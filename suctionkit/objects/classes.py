@@ -8,6 +8,12 @@ OBJECT_CLASSES = ("basic", "typical", "adversarial")
 """The paper's classes (Sec. VII-A): Basic prismatic and cylindrical solids, Typical objects
 with varied geometry and many near-planar patches, Adversarial objects with curved or narrow
 surfaces and few sealable points."""
+IMPOSSIBLE = "impossible"
+"""Bundled objects on which the judge accepts no grasp under execution noise (the paper's Fig. 9
+failure modes; ``evaluation.attainable``). A set of their own, reported on its own and left out
+of the default evaluation and of ``"all"``."""
+BUNDLED_CLASSES = (*OBJECT_CLASSES, IMPOSSIBLE)
+"""Classes a bundled manifest may list."""
 UNCLASSIFIED = "unclassified"
 """Class of an object in a folder that is not under ``basic/``, ``typical/`` or ``adversarial/``."""
 PYBULLET_CLASS = "pybullet"

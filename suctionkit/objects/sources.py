@@ -16,7 +16,7 @@ from pathlib import Path
 from suctionkit.errors import ObjectSetError, did_you_mean
 from suctionkit.mesh import ObjectModel
 from suctionkit.objects.bundled import load_bundled_set
-from suctionkit.objects.classes import OBJECT_CLASSES
+from suctionkit.objects.classes import IMPOSSIBLE, OBJECT_CLASSES
 from suctionkit.objects.folder import is_object_folder, load_object_folder
 from suctionkit.objects.pybullet import (
     PYBULLET_NAMED,
@@ -26,7 +26,7 @@ from suctionkit.objects.pybullet import (
 from suctionkit.objects.spec import ObjectSet, ObjectSpec, load_spec
 from suctionkit.repair import DEFAULT_REPAIR
 
-OBJECT_SET_NAMES = (*OBJECT_CLASSES, "all", "pybullet")
+OBJECT_SET_NAMES = (*OBJECT_CLASSES, IMPOSSIBLE, "all", "pybullet")
 """Named object sets; any existing folder path is accepted too (see
 :mod:`suctionkit.objects.folder`)."""
 
@@ -34,10 +34,11 @@ OBJECT_SET_NAMES = (*OBJECT_CLASSES, "all", "pybullet")
 def available_object_sets() -> list[str]:
     """Names understood by :func:`load_object_set` (besides folder paths).
 
-    ``"basic"``, ``"typical"``, ``"adversarial"`` (bundled), ``"all"`` (the three bundled sets
-    together) and ``"pybullet"`` (objects shipped with pybullet, when it is installed).
+    ``"basic"``, ``"typical"``, ``"adversarial"`` (bundled), ``"impossible"`` (bundled objects
+    with no grasp the judge accepts), ``"all"`` (the three bundled classes together) and
+    ``"pybullet"`` (objects shipped with pybullet, when it is installed).
     """
-    names = [*OBJECT_CLASSES, "all"]
+    names = [*OBJECT_CLASSES, IMPOSSIBLE, "all"]
     try:
         import pybullet_data  # noqa: F401
 
@@ -116,7 +117,11 @@ def find_spec(name: str, repair: str = DEFAULT_REPAIR) -> ObjectSpec:
         set_name, obj_name = name.split("/", 1)
         if set_name in OBJECT_SET_NAMES:
             return load_object_set(set_name, repair=repair).spec(obj_name)
-    bundled = load_bundled_set("all", repair=repair)
+    bundled = ObjectSet(  # every bundled object, the impossible ones too
+        "bundled",
+        load_bundled_set("all", repair=repair).specs
+        + load_bundled_set(IMPOSSIBLE, repair=repair).specs,
+    )
     if name in bundled:
         return bundled.spec(name)
     if name in PYBULLET_NAMED or RANDOM_URDF_PATTERN.match(name):
