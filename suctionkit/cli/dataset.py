@@ -213,25 +213,25 @@ def _show(args) -> int:
         picks[title] = np.sort(rng.choice(pool, size=min(args.count, len(pool)), replace=False))
     cols = int(np.ceil(np.sqrt(args.count)))
     rows = int(np.ceil(args.count / cols))
-    fig, axes = plt.subplots(rows, 2 * cols + 1, figsize=(1.3 * (2 * cols + 1), 1.45 * rows + 0.5),
-                             squeeze=False)
-    for ax in axes.ravel():
-        ax.axis("off")
+    fig = plt.figure(figsize=(2 * 1.5 * cols + 0.6, 1.6 * rows + 0.9))
+    panels = fig.subfigures(1, 2, wspace=0.05)
     poses = ds.load_field("hand_poses")
-    for side, (title, idx) in enumerate(picks.items()):
+    for panel, (title, idx) in zip(panels, picks.items()):
+        panel.suptitle(f"{title}: seal and RWR > {threshold}" if title == "positive"
+                       else f"{title}: no seal or RWR <= {threshold}", fontsize=9)
+        axes = panel.subplots(rows, cols, squeeze=False)
+        for ax in axes.ravel():
+            ax.axis("off")
         files, local = ds.locate(idx)
         for j, (f, i, g) in enumerate(zip(files, local, idx)):
             im = ds.load("depth_ims_tf_table", int(f))[int(i), ..., 0]
-            ax = axes[j // cols, side * (cols + 1) + j % cols]
+            ax = axes[j // cols, j % cols]
             ax.imshow(im, cmap="viridis")
             ax.plot([im.shape[1] / 2 - 0.5], [im.shape[0] / 2 - 0.5], "r+", ms=6)
-            ax.set_title(f"{rwr[g]:.2f}{'' if seal[g] else ' ns'} {np.rad2deg(poses[g, 4]):.0f}°",
-                         fontsize=7)
-        axes[0, side * (cols + 1)].text(0, -12, f"{title} (seal & RWR > {threshold})",
-                                        fontsize=9, transform=axes[0, side * (cols + 1)].transData)
-    fig.suptitle(f"{ds.root.name}: thumbnails with RWR (ns = no seal) and approach angle",
-                 fontsize=9)
-    fig.tight_layout()
+            ax.set_title(f"{rwr[g]:.2f}{'' if seal[g] else ' no seal'} "
+                         f"{np.rad2deg(poses[g, 4]):.0f}°", fontsize=7)
+    fig.text(0.5, 0.005, f"{ds.root.name}: depth thumbnails (approach down the middle column), "
+             "robust wrench resistance and approach angle", ha="center", fontsize=8)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)
