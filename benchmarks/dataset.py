@@ -2,11 +2,11 @@
 
 Each size runs ``suctionkit.dataset.generate_dataset`` in a fresh process on generated training
 objects (seed 11, never test objects), with the ``dexnet3`` preset's per-object settings and 2
-local workers. Reported per run: datapoints, wall time (object loading, labels, rendering,
-thumbnails, shard writes and packing included), datapoints/s, and the peak resident memory of
-the driver and of the largest worker.
+local workers (100 grasps per object, and the paper's 250). Reported per run: datapoints, wall
+time (object loading, labels, rendering, thumbnails, shard writes and packing included),
+datapoints/s, and the peak resident memory of the driver and of the largest worker.
 
-    python benchmarks/dataset.py [--objects 12 24 48] [--workers 2]
+    python benchmarks/dataset.py [--objects 12 24 48] [--grasps 100 250] [--workers 2]
 
 Prints a table and writes ``benchmarks/results/dataset.json``.
 """
@@ -30,11 +30,13 @@ from suctionkit.dataset.presets import PRESETS
 from suctionkit.objects import load_object_folder
 objects, out, workers = Path(sys.argv[1]), Path(sys.argv[2]), int(sys.argv[3])
 specs = list(load_object_folder(objects))[: int(sys.argv[4])]
+config = PRESETS["dexnet3"].config.replace(grasps_per_object=int(sys.argv[5]))
 start = time.perf_counter()
-summary = generate_dataset(specs, out, PRESETS["dexnet3"].config, workers=workers)
+summary = generate_dataset(specs, out, config, workers=workers)
 seconds = time.perf_counter() - start
 print(json.dumps({
-    "objects": len(specs), "datapoints": summary.num_datapoints, "seconds": seconds,
+    "objects": len(specs), "grasps_per_object": config.grasps_per_object,
+    "datapoints": summary.num_datapoints, "seconds": seconds,
     "positive_fraction": summary.positive_fraction,
     "driver_peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
     "worker_peak_mb": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024,
@@ -46,6 +48,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--objects", type=int, nargs="+", default=[12, 24, 48])
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--grasps", type=int, nargs="+", default=[100, 250],
+                        help="grasps per object: the dexnet3 preset's 100 and the paper's 250")
     parser.add_argument("--out", default=str(Path(__file__).parent / "results" / "dataset.json"))
     args = parser.parse_args(argv)
 
@@ -55,10 +59,11 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         objects = Path(tmp) / "objects"
         generate_objects(objects, seed=11, count=max(args.objects))
-        for n in args.objects:
-            out = Path(tmp) / f"out_{n}"
+        for g, n in [(g, n) for g in args.grasps for n in args.objects]:
+            out = Path(tmp) / f"out_{g}_{n}"
             proc = subprocess.run(
-                [sys.executable, "-c", CHILD, str(objects), str(out), str(args.workers), str(n)],
+                [sys.executable, "-c", CHILD, str(objects), str(out), str(args.workers), str(n),
+                 str(g)],
                 capture_output=True, text=True, check=True,
             )
             row = json.loads(proc.stdout.strip().splitlines()[-1])
@@ -66,11 +71,11 @@ def main(argv=None) -> int:
             row["disk_mb"] = sum(f.stat().st_size for f in out.rglob("*") if f.is_file()) / 2**20
             rows.append(row)
 
-    print(f"{'objects':>8} {'datapoints':>11} {'seconds':>8} {'dp/s':>8} {'driver MB':>10} "
-          f"{'worker MB':>10} {'disk MB':>8} {'positive':>9}")
+    print(f"{'grasps':>7} {'objects':>8} {'datapoints':>11} {'seconds':>8} {'dp/s':>8} "
+          f"{'driver MB':>10} {'worker MB':>10} {'disk MB':>8} {'positive':>9}")
     for r in rows:
-        print(f"{r['objects']:>8} {r['datapoints']:>11,} {r['seconds']:>8.1f} "
-              f"{r['datapoints_per_s']:>8,.0f} {r['driver_peak_mb']:>10.0f} "
+        print(f"{r['grasps_per_object']:>7} {r['objects']:>8} {r['datapoints']:>11,} "
+              f"{r['seconds']:>8.1f} {r['datapoints_per_s']:>8,.0f} {r['driver_peak_mb']:>10.0f} "
               f"{r['worker_peak_mb']:>10.0f} {r['disk_mb']:>8.1f} {r['positive_fraction']:>9.3f}")
     result = {
         "benchmark": "dataset",
