@@ -26,18 +26,8 @@ import time
 from pathlib import Path
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
-    return value
-
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from suctionkit.cli.objectargs import add_repair_argument, object_folder
+    from suctionkit.cli.objectargs import add_repair_argument, object_folder, positive_int
     from suctionkit.dataset.presets import PRESETS
 
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
@@ -51,16 +41,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     src.add_argument("--preset", choices=sorted(PRESETS),
                      help="a named configuration with its training and validation objects")
     gen.add_argument("--out", required=True, metavar="DIR", help="output folder (new or empty)")
-    gen.add_argument("--grasps-per-object", type=_positive_int, metavar="N")
-    gen.add_argument("--stable-poses", type=_positive_int, metavar="P",
+    gen.add_argument("--grasps-per-object", type=positive_int, metavar="N")
+    gen.add_argument("--stable-poses", type=positive_int, metavar="P",
                      help="most probable stable poses per object")
-    gen.add_argument("--images-per-pose", type=_positive_int, metavar="K")
+    gen.add_argument("--images-per-pose", type=positive_int, metavar="K")
     gen.add_argument("--seed", type=int, default=None, metavar="S")
     gen.add_argument("--noise", choices=("none", "paper"), default=None,
                      help="depth noise at generation (default none: noise is added in training)")
     gen.add_argument("--threshold", type=float, default=None,
                      help="the binary label threshold stored for training (default 0.2)")
-    gen.add_argument("--workers", type=_positive_int, default=os.cpu_count() or 1, metavar="W")
+    gen.add_argument("--workers", type=positive_int, default=os.cpu_count() or 1, metavar="W")
     gen.add_argument("--backend", choices=("local", "ray"), default="local")
     gen.add_argument("--address", default=None, metavar="ADDR",
                      help="Ray cluster address (with --backend ray; default: a local runtime)")
@@ -75,7 +65,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     show = sub.add_parser("show", help="a grid of positive and negative thumbnails")
     show.add_argument("dataset", metavar="DIR")
     show.add_argument("--out", required=True, metavar="PNG")
-    show.add_argument("--count", type=_positive_int, default=16,
+    show.add_argument("--count", type=positive_int, default=16,
                       help="thumbnails per class (default 16)")
     show.add_argument("--seed", type=int, default=0)
     show.add_argument("--threshold", type=float, default=None)

@@ -30,18 +30,8 @@ def _names(text: str) -> tuple[str, ...]:
     return names
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
-    return value
-
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from suctionkit.cli.objectargs import add_repair_argument
+    from suctionkit.cli.objectargs import add_repair_argument, positive_int
     from suctionkit.objects.classes import OBJECT_CLASSES
 
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
@@ -55,7 +45,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "bundled ones, for training and validation.",
     )
     gen.add_argument("--seed", type=int, default=0, help="seed of the parameter draws (0)")
-    gen.add_argument("--count", type=_positive_int, default=None, metavar="N",
+    gen.add_argument("--count", type=positive_int, default=None, metavar="N",
                      help="generate N new objects of the bundled families")  # fmt: skip
     gen.add_argument("--classes", type=_names, default=OBJECT_CLASSES, metavar="A,B",
                      help=f"with --count: classes to draw from, in turn "
