@@ -29,7 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--architecture",
         default=None,
-        help="network (default: the CPU-efficient 'gqcnn-cpu'; 'gqcnn-3.0' is the paper's)",
+        help="network (default: the CPU-efficient gqcnn-cpu-of; gqcnn-3.0 is the paper's)",
     )
     parser.add_argument("--epochs", type=int, help="passes over the training data (default 10)")
     parser.add_argument(
