@@ -26,7 +26,7 @@ Centroid
     the centroid of the segmented object's points (0.5 at 2 cm).
 Planarity-Centroid
     The centroid quality for candidates whose planarity RMS is at most
-    ``planarity_threshold_m`` (2.5 mm, see below) and a supported disc; rough but supported
+    ``planarity_threshold_m`` (2 mm, see below) and a supported disc; rough but supported
     patches get the centroid quality times ``nonplanar_factor`` (0.1) and unsupported ones
     (overhanging an edge) times ``nonplanar_factor ** 2``. A planar patch thus beats a rough
     one unless it is more than about ``9 * centroid_scale_m`` farther from the centroid, and a
@@ -34,11 +34,17 @@ Planarity-Centroid
 
 Sensor noise
     The threshold must sit above the sensor's noise floor, or the patches that pass it are the
-    ones where the noise happened to be small, anywhere on the object. The 2.5 mm default suits
-    the evaluation's Carmine-like sensor (2 mm correlated noise, under which a flat face
-    measures about 1.5-2 mm RMS from the approach plane): on the bundled Basic set it raised
-    Planarity-Centroid's simulated success from 53 % (1 mm) to 79 %, with 4 mm no better; 1 mm
-    suits clean depth. Under the paper's simulated noise (an additive Gaussian process with
+    ones where the noise happened to be small, anywhere on the object. The 2 mm default was
+    chosen on VALIDATION objects, never on the bundled test set: 40 Basic and Typical objects
+    generated with seed 2 (``suctionkit objects generate --seed 2 --count 40 --classes
+    basic,typical``), the novel protocol with the evaluation's Carmine-like sensor (2 mm
+    correlated noise, under which a flat face measures about 1.5-2 mm RMS from the approach
+    plane) and execution noise, ``scripts/tune_planarity_centroid.py``. Success over 240 trials
+    per threshold: 1 mm 45 %, 1.5 mm 58.8 %, 2 mm 59.2 %, 2.5 mm 58.8 %, 3 mm 58.3 %: a plateau
+    from 1.5 to 3 mm (within one standard error, 3 %) above a collapse at the noise floor; the
+    default is the best of that run, 0.5 mm clear of the collapse
+    (``docs/validation/planarity_centroid_threshold.json``). 1 mm suits clean depth. Under the
+    paper's simulated noise (an additive Gaussian process with
     sigma = 5 mm, correlated over ~4 px) a flat face measures 3-5 mm RMS from the approach
     plane and 2-3 mm from the fitted plane over the 7.5 mm disc: millimetre-scale planarity is
     below what such an image resolves, every supported patch counts as rough, and
@@ -531,7 +537,7 @@ class PlanarityCentroidPlanner(PointCloudPlanner):
         num_sectors: int = 8,
         min_points: int = 6,
         plane: str = "approach",
-        planarity_threshold_m: float = 2.5e-3,
+        planarity_threshold_m: float = 2.0e-3,
         centroid_scale_m: float = 0.02,
         nonplanar_factor: float = 0.1,
     ):
