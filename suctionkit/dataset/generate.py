@@ -419,7 +419,7 @@ def run_task(spec, task: Task, config_dict: dict, out_dir: str) -> dict:
     entry naming the reason, not an exception.
     """
     config = DatasetConfig.from_dict(_config_from_json(config_dict))
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     try:
         obj = _load_cached(spec)
     except MeshError as exc:
@@ -434,7 +434,17 @@ def run_task(spec, task: Task, config_dict: dict, out_dir: str) -> dict:
         "shard": f"{SHARDS_DIR}/{task.shard_name}",
         "sha256": hashlib.sha256(shard.read_bytes()).hexdigest(),
         "seconds": round(time.perf_counter() - start, 4),
+        "cpu_seconds": round(time.process_time() - cpu_start, 4),
+        "worker_peak_mb": round(_peak_rss_mb(), 1),
     }
+
+
+def _peak_rss_mb() -> float:
+    try:
+        import resource
+    except ImportError:  # pragma: no cover - not on Windows
+        return float("nan")
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
 def _entry(task: Task) -> dict:
