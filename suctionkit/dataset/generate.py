@@ -312,6 +312,14 @@ def _noise_model(config: DatasetConfig):
     return DepthNoise(gp_rescale_factor=12.0)
 
 
+@lru_cache(maxsize=1)
+def _primesense():
+    """One intrinsics object per process, so its pixel rays are computed once."""
+    from suctionkit.camera import CameraIntrinsics
+
+    return CameraIntrinsics.primesense()
+
+
 def compute_task(obj, task: Task, config: DatasetConfig) -> tuple[dict[str, np.ndarray], dict]:
     """All datapoints of one (object, stable pose), and the task's statistics.
 
@@ -328,7 +336,7 @@ def compute_task(obj, task: Task, config: DatasetConfig) -> tuple[dict[str, np.n
     stats : dict
         Grasps, sealed grasps, images, datapoints, and the RWR of the object's grasps.
     """
-    from suctionkit.camera import CameraIntrinsics, sample_camera_poses
+    from suctionkit.camera import sample_camera_poses
     from suctionkit.geometry import invert_transform
     from suctionkit.render import render_depth
     from suctionkit.scene import create_scene, sample_object_pose
@@ -336,7 +344,7 @@ def compute_task(obj, task: Task, config: DatasetConfig) -> tuple[dict[str, np.n
 
     if task.pose_index >= len(obj.stable_poses):
         return _empty_arrays(config), {"status": "no_pose", "stable_poses": len(obj.stable_poses)}
-    intrinsics = CameraIntrinsics.primesense()
+    intrinsics = _primesense()
     grasps = compute_object_grasps(obj, config)
     rwr, sealed = compute_pose_labels(obj, grasps, task.pose_index, config)
     rng = task_rng(config.seed, obj.name, STREAM_IMAGES, task.pose_index)
