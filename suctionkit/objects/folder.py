@@ -117,7 +117,7 @@ def _load_folder(root: Path, repair: str, manifest_mtime: int, tree: tuple) -> O
             obj = load_spec(spec)
         except (MeshError, ValueError, OSError) as exc:
             reason = str(exc).removeprefix(f"{file}: ")
-            log.warning("skipping %s: %s", file, reason)
+            log.log(_skip_level(), "skipping %s: %s", file, reason)
             skipped.append((str(file), reason))
             taken.discard(name)
             continue
@@ -134,6 +134,14 @@ def _load_folder(root: Path, repair: str, manifest_mtime: int, tree: tuple) -> O
         reasons = "\n".join(f"  {f}: {r}" for f, r in skipped)
         raise ObjectSetError(f"{root}: no mesh in the folder could be loaded:\n{reasons}")
     return ObjectSet(str(root), tuple(specs), tuple(skipped))
+
+
+def _skip_level() -> int:
+    """WARNING in the main process; DEBUG in worker processes, which open the same folder again
+    (every skipped file is still listed in ``ObjectSet.skipped``)."""
+    import multiprocessing
+
+    return logging.WARNING if multiprocessing.parent_process() is None else logging.DEBUG
 
 
 def _unique(name: str, taken: set) -> str:
