@@ -256,3 +256,18 @@ def test_bad_configuration_and_objects(tmp_path):
     with pytest.raises(ConfigError, match="backend"):
         generate_dataset([MeshSpec("a", tmp_path / "a.obj")], tmp_path / "o", TINY,
                          backend="spark")
+
+
+def test_torch_adapter_streams_batches(tmp_path):
+    torch = pytest.importorskip("torch")
+    x = np.arange(50, dtype=np.float32)
+    write_dataset(tmp_path, {"x": x, "y": (x % 2).astype(np.int32)}, datapoints_per_file=8)
+    ds = open_dataset(tmp_path)
+    loader = torch.utils.data.DataLoader(
+        ds.to_torch(indices=np.arange(40), batch_size=16, shuffle=True, seed=0), batch_size=None
+    )
+    first = [b["x"] for b in loader]
+    second = [b["x"] for b in loader]
+    assert [len(b) for b in first] == [16, 16, 8]
+    assert sorted(torch.cat(first).tolist()) == list(range(40))
+    assert not torch.equal(torch.cat(first), torch.cat(second)), "a new order every epoch"
