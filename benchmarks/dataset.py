@@ -82,8 +82,8 @@ def main(argv=None) -> int:
           f"{'dp/CPU-s':>9} {'driver MB':>10} {'worker MB':>10} {'disk MB':>8} {'positive':>9}")
     for r in rows:
         print(f"{r['grasps_per_object']:>7} {r['objects']:>8} {r['datapoints']:>11,} "
-              f"{r['seconds']:>8.1f} {r['datapoints_per_s']:>8,.0f} {r['datapoints_per_cpu_s']:>9,.0f} "
-              f"{r['driver_peak_mb']:>10.0f} "
+              f"{r['seconds']:>8.1f} {r['datapoints_per_s']:>8,.0f} "
+              f"{r['datapoints_per_cpu_s']:>9,.0f} {r['driver_peak_mb']:>10.0f} "
               f"{r['worker_peak_mb']:>10.0f} {r['disk_mb']:>8.1f} {r['positive_fraction']:>9.3f}")
     result = {
         "benchmark": "dataset",
