@@ -219,16 +219,16 @@ def test_seed_0_rebuilds_every_bundled_file_byte_for_byte(tmp_path):
 def test_variants_are_new_objects_of_the_bundled_families():
     bundled = {r.name: r for r in gen.build_recipes(np.random.default_rng(0))}
     a = gen.build_variant_recipes(seed=7, count=6)
-    assert [r.name for r in a] == [r.name for r in gen.build_variant_recipes(seed=7, count=6)]
-    assert [r.params for r in a] == [r.params for r in gen.build_variant_recipes(7, 6)]
+    again = gen.build_variant_recipes(seed=7, count=6)
+    assert [(r.name, r.params) for r in a] == [(r.name, r.params) for r in again]
     assert [r.object_class for r in a] == ["basic", "typical", "adversarial"] * 2
     assert len({r.name for r in a}) == 6
     for r in a:
         family = bundled[r.name.rsplit("_s7_", 1)[0]]
         assert r.generator == family.generator
         assert r.params != family.params  # distinct from the bundled object
-    b = gen.build_variant_recipes(seed=8, count=6)
-    assert [r.params for r in a] != [r.params for r in b]
+    b = gen.build_variant_recipes(seed=8, count=3)
+    assert [r.params for r in a[:3]] != [r.params for r in b]
     only = gen.build_variant_recipes(seed=7, count=3, classes=["adversarial"])
     assert {r.object_class for r in only} == {"adversarial"}
     with pytest.raises(ValueError, match="did you mean 'typical'"):
