@@ -27,6 +27,7 @@ from pathlib import Path
 
 from suctionkit.dataset.generate import DatasetConfig
 from suctionkit.errors import ConfigError, did_you_mean
+from suctionkit.objects.classes import MANIFEST_NAME, OBJECT_CLASSES
 
 log = logging.getLogger(__name__)
 
@@ -53,7 +54,7 @@ class ObjectSource:
     role: str
     seed: int = 0
     count: int = 0
-    classes: tuple[str, ...] = ("basic", "typical", "adversarial")
+    classes: tuple[str, ...] = OBJECT_CLASSES
     start: int = 0
     stop: int = 0
 
@@ -123,7 +124,7 @@ def build_preset_objects(preset: Preset, folder: str | Path, repair: str | None 
     for source in preset.sources:
         if source.kind == "generated":
             out = folder / f"{source.role}_s{source.seed}"
-            if not (out / "manifest.json").exists():
+            if not (out / MANIFEST_NAME).exists():
                 log.info("generating %d objects (seed %d) in %s", source.count, source.seed, out)
                 generate_objects(out, seed=source.seed, count=source.count,
                                  classes=source.classes)

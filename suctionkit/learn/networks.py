@@ -14,7 +14,6 @@ and a card whose spec differs from the code's is refused (see :mod:`suctionkit.l
 
 from __future__ import annotations
 
-import difflib
 import logging
 from dataclasses import asdict, dataclass
 
@@ -22,7 +21,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from suctionkit.errors import ConfigError
+from suctionkit.errors import ConfigError, did_you_mean
 
 log = logging.getLogger(__name__)
 
@@ -192,8 +191,7 @@ def get_architecture(name: str) -> ArchitectureSpec:
     """The built-in architecture called ``name``; an unknown name suggests the closest."""
     spec = ARCHITECTURES.get(name)
     if spec is None:
-        close = difflib.get_close_matches(str(name), list(ARCHITECTURES), n=2, cutoff=0.5)
-        hint = f"; did you mean {' or '.join(map(repr, close))}?" if close else ""
+        hint = did_you_mean(name, ARCHITECTURES, n=2, cutoff=0.5)
         raise ConfigError(
             f"unknown GQ-CNN architecture {name!r}{hint} (known: {', '.join(ARCHITECTURES)})"
         )
