@@ -791,12 +791,32 @@ def pack_dataset(out_dir, specs, tasks, done, config, fingerprint, val_objects, 
             "suctionkit.dataset.layout", fromlist=["HAND_POSE_COLUMNS"]).HAND_POSE_COLUMNS),
         "skipped_objects": skipped,
         "seconds": round(seconds, 2),
+        "software": describe_software(),
         **({"card": card_extra} if card_extra else {}),
     }
     save_json(out_dir / "objects.json", {"objects": objects})
     save_json(out_dir / CONFIG_NAME, data)
     write_card(out_dir, data, objects)
     return GenerationSummary(out_dir, n, stats["positive_fraction"], seconds, 0, 0, skipped)
+
+
+def describe_software() -> dict:
+    """The suctionkit version and, in a git checkout, its commit (with a dirty flag)."""
+    import subprocess
+
+    import suctionkit
+
+    info = {"suctionkit": suctionkit.__version__}
+    root = Path(suctionkit.__file__).resolve().parents[1]
+    try:
+        commit = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
+                                text=True, timeout=5, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "suctionkit"],
+                               capture_output=True, text=True, timeout=5).stdout.strip()
+        info |= {"git_commit": commit, "git_dirty": bool(dirty)}
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return info
 
 
 def compute_splits(image_labels, obj_labels, names, val_objects, seed, val_fraction=0.2):
@@ -897,6 +917,7 @@ def write_card(out_dir: Path, data: dict, objects: list[dict]) -> None:
         f"| positive fraction (seal and RWR > {data['label_threshold']}) | "
         f"{stats['positive_fraction']:.3f} (paper: 0.118) |",
         f"| generation time | {data['seconds']:.0f} s |",
+        f"| software | {', '.join(f'{k} {v}' for k, v in data.get('software', {}).items())} |",
         "",
         "Positive fraction at other thresholds (the binary label is a training-time choice):",
         "",
