@@ -132,6 +132,27 @@ BUILTIN_SPECS = (
         True,
         "builtin",
     ),
+    PlannerSpec(
+        "gqcnn",
+        "planners.learned:GQCNNPlanner",
+        "learned: GQ-CNN (Dex-Net 3.0 weights) with the cross-entropy method (paper VI)",
+        False,
+        "builtin",
+    ),
+    PlannerSpec(
+        "gqcnn_adv",
+        "planners.learned:GQCNNAdvPlanner",
+        "learned: GQ-CNN trained on adversarial objects only, cross-entropy method (paper VI)",
+        False,
+        "builtin",
+    ),
+    PlannerSpec(
+        "fc_gqcnn",
+        "planners.learned:FCGQCNNPlanner",
+        "learned: fully convolutional GQ-CNN (Dex-Net 3.0 weights) scoring every window at once",
+        False,
+        "builtin",
+    ),
 )
 
 _registry: dict[str, PlannerSpec] = {s.name: s for s in BUILTIN_SPECS}

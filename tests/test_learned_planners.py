@@ -164,3 +164,27 @@ def test_inspector_shows_the_thumbnail_the_network_saw(random_weights):
             inspector.close()
     finally:
         planners.unregister("gqcnn_random_test")
+
+
+@pytest.mark.parametrize("name", ["gqcnn-dn3", "gqcnn-adv"])
+def test_shipped_models_load_and_their_cards_are_consistent(name):
+    from suctionkit.learn import DEFAULT_ARCHITECTURE, load_model, shipped_model_path
+    from suctionkit.learn.checkpoint import checkpoint_paths
+
+    path = shipped_model_path(name)
+    weights, card_path = checkpoint_paths(path)
+    assert weights.stat().st_size < 4e6  # a few MB at most
+    model, card = load_model(path)  # checks spec, input size, checksum
+    assert card["architecture"] == DEFAULT_ARCHITECTURE
+    training = card["training"]
+    assert training["command"].startswith("suctionkit train --dataset")
+    assert training["preset"] == {"gqcnn-dn3": "dexnet3", "gqcnn-adv": "dexnet3-adv"}[name]
+    assert training["dataset_card"].startswith("# Dex-Net 3.0 suction dataset")
+    assert isinstance(training["seed"], int)
+    for metric in ("val_accuracy", "val_ap"):
+        values = card["metrics"][metric]
+        assert set(values) == {"image_wise", "object_wise"}
+        assert all(0.0 <= v <= 1.0 for v in values.values())
+    assert card["label"]["threshold"] == 0.2
+    norm = card["normalization"]
+    assert float(model.image_std) == pytest.approx(norm["image_std"])

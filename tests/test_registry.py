@@ -24,6 +24,9 @@ BUILTINS = {
     "spring_stretch",
     "wrench_resistance",
     "robust_wrench_resistance",
+    "gqcnn",
+    "gqcnn_adv",
+    "fc_gqcnn",
 }
 
 

@@ -113,6 +113,7 @@ def save_model(path: str | os.PathLike, model: GQCNN, card: dict | None = None) 
     tmp_w = weights.with_name(weights.name + ".tmp")
     tmp_c = card_path.with_name(card_path.name + ".tmp")
     save_file(state, str(tmp_w), metadata=metadata)
+    os.chmod(tmp_w, 0o644)  # safetensors creates it owner-only
     card["weights_sha256"] = _sha256(tmp_w)
     tmp_c.write_text(json.dumps(card, indent=2, sort_keys=False) + "\n")
     os.replace(tmp_w, weights)

@@ -372,8 +372,8 @@ class FullyConvolutionalGQCNN(nn.Module):
         if model.spec.padding != "valid":
             raise ConfigError(
                 f"architecture {model.spec.name!r} uses {model.spec.padding!r} padding; only "
-                "'valid'-padded architectures (e.g. the default 'gqcnn-cpu-of') have an exact fully "
-                "convolutional form"
+                "'valid'-padded architectures (e.g. the default 'gqcnn-cpu-of') have an exact "
+                "fully convolutional form"
             )
         if model.spec.depth_mode == "subtract":
             raise ConfigError(
