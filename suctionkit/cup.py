@@ -7,7 +7,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from suctionkit.config import ConfigMixin
-from suctionkit.errors import ConfigError
 
 
 @dataclass(frozen=True)
@@ -57,14 +56,11 @@ class SuctionCup(ConfigMixin):
             "kappa": self.kappa >= 0,
             "torque_scaling": self.torque_scaling > 0,
         }
-        for name, ok in checks.items():
-            value = getattr(self, name)
-            if not (ok and np.isfinite(value)):
-                raise ConfigError(
-                    f"SuctionCup.{name}={value!r} is out of range "
-                    "(radius/height > 0, num_vertices integer >= 4, 0 < max_stretch < 1, "
-                    "forces and limits >= 0)"
-                )
+        self.check_ranges(
+            checks,
+            "radius/height > 0, num_vertices integer >= 4, 0 < max_stretch < 1, forces and "
+            "limits >= 0",
+        )
 
     @property
     def diameter_m(self) -> float:
