@@ -46,7 +46,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--batch-size", type=int, help="default 64 (the authors')")
     parser.add_argument("--learning-rate", type=float, help="default 0.01 (the authors')")
     parser.add_argument("--seed", type=int, help="default 0")
-    parser.add_argument("--threads", type=int, help="torch threads (default: available CPUs)")
+    parser.add_argument(
+        "--threads",
+        type=int,
+        help="torch threads (default: the CPUs this process may use; on a busy machine 1 is "
+        "faster: measured 1,156 samples/s on 1 thread and 78 on 2 at load 5.5 on 2 cores)",
+    )
     parser.add_argument(
         "--max-train", type=int, help="train on a random subset of this many datapoints"
     )
