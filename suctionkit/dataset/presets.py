@@ -9,7 +9,8 @@ validation objects, so a model's object-wise figure is measured on objects it ne
 ``dexnet3``
     All three classes: 300 generated training objects (seed 1) and ``random_urdfs`` 000-399;
     75 generated validation objects (seed 2) and 800-899. 700 / 175 objects: an 80/20
-    object-wise split. 100 grasps per object, 3 stable poses, 3 images per pose.
+    object-wise split. 250 grasps per object (the paper's 375k grasps over 1,500 objects),
+    3 stable poses, 5 images per pose: 463,358 datapoints.
 ``dexnet3-adv``
     Adversarial-like generated objects only (the paper's ablation that trains on adversarial
     objects): 160 training objects (seed 3) and 40 validation objects (seed 4), 150 grasps, 3
@@ -79,7 +80,7 @@ PRESETS = {
     "dexnet3": Preset(
         "dexnet3",
         "Dex-Net 3.0-style: generated objects of all three classes and pybullet random_urdfs",
-        DatasetConfig(grasps_per_object=100, stable_poses=3, images_per_pose=3, seed=0),
+        DatasetConfig(grasps_per_object=250, stable_poses=3, images_per_pose=5, seed=0),
         (
             ObjectSource("generated", "train", seed=1, count=300),
             ObjectSource("random_urdfs", "train", start=0, stop=400),
