@@ -5,7 +5,7 @@ The top level re-exports the core types lazily so that ``import suctionkit`` sta
 
 from __future__ import annotations
 
-import importlib
+from suctionkit.lazy import lazy_exports
 
 __version__ = "0.1.0"
 
@@ -28,9 +28,4 @@ _EXPORTS = {
 
 __all__ = sorted(_EXPORTS) + ["__version__"]
 
-
-def __getattr__(name: str):
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'suctionkit' has no attribute {name!r}")
-    return getattr(importlib.import_module(module), name)
+__getattr__ = lazy_exports(__name__, _EXPORTS)

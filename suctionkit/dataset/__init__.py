@@ -14,7 +14,7 @@ Imports are lazy so ``import suctionkit.dataset`` stays fast.
 
 from __future__ import annotations
 
-import importlib
+from suctionkit.lazy import lazy_exports
 
 _EXPORTS = {
     "open_dataset": "suctionkit.dataset.layout",
@@ -30,9 +30,4 @@ _EXPORTS = {
 
 __all__ = sorted(_EXPORTS)
 
-
-def __getattr__(name: str):
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'suctionkit.dataset' has no attribute {name!r}")
-    return getattr(importlib.import_module(module), name)
+__getattr__ = lazy_exports(__name__, _EXPORTS)

@@ -18,7 +18,7 @@ live in the core. Modules:
 
 from __future__ import annotations
 
-import importlib
+from suctionkit.lazy import lazy_exports
 
 _EXPORTS = {
     "OBJECT_CLASSES": "suctionkit.objects.classes",
@@ -42,9 +42,4 @@ _EXPORTS = {
 
 __all__ = sorted(_EXPORTS)
 
-
-def __getattr__(name: str):
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'suctionkit.objects' has no attribute {name!r}")
-    return getattr(importlib.import_module(module), name)
+__getattr__ = lazy_exports(__name__, _EXPORTS)
