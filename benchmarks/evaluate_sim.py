@@ -25,7 +25,7 @@ import numpy as np
 
 from evaluation.sim import JudgeConfig, SimWorld, run_trial, settle_object
 from suctionkit.grasp import SuctionGrasps
-from suctionkit.objects import load_object
+from suctionkit.objects import load_named_object
 
 RESULTS = Path(__file__).resolve().parent / "results" / "evaluate_sim.json"
 DEFAULT_OBJECTS = "box_cube,bar_flat,mug,bracket_l,heat_sink,sphere_17mm"
@@ -40,7 +40,7 @@ def top_down_grasp(obj, T_world_object, world: SimWorld) -> SuctionGrasps:
 
 
 def bench_object(name: str, trials: int, config: JudgeConfig) -> dict:
-    obj = load_object(name)
+    obj = load_named_object(name)
     t0 = time.process_time()
     SimWorld(obj, config.world).close()  # builds the VHACD cache entry (cold)
     build_s = time.process_time() - t0

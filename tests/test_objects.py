@@ -17,7 +17,7 @@ from suctionkit.objects.primitives import heightfield_solid
 from suctionkit.objects.pybullet import NUM_RANDOM_URDFS, PYBULLET_NAMED, load_pybullet_objects
 from suctionkit.objects.pybullet import create_urdf_spec as _parse_urdf_spec
 from suctionkit.objects.recipes import LIMITS, ObjectRecipe
-from suctionkit.objects.sources import available_object_sets, load_object, load_object_set
+from suctionkit.objects.sources import available_object_sets, load_named_object, load_object_set
 from suctionkit.objects.spec import ObjectSet, ObjectSpec
 from suctionkit.objects.urdf import rpy_matrix as _rpy_matrix
 from suctionkit.objects.writing import generate_objects
@@ -126,7 +126,7 @@ def test_set_names_and_sizes():
 
 @pytest.mark.parametrize("name", SAMPLE)
 def test_bundled_sample_loads_as_graspable_closed_volume(name):
-    obj = load_object(name)
+    obj = load_named_object(name)
     assert obj.name == name
     _check_graspable(obj, ENTRIES[name])
 
@@ -139,7 +139,7 @@ def test_every_bundled_object_loads():
 
 def test_box_mass_is_density_times_its_extents():
     entry = ENTRIES["box_cube"]
-    obj = load_object("box_cube")
+    obj = load_named_object("box_cube")
     extents = np.array(entry["params"]["extents_m"])
     np.testing.assert_allclose(np.sort(obj.extents), np.sort(extents), atol=1e-8)
     assert obj.mass_kg == pytest.approx(entry["density_kg_m3"] * np.prod(extents), rel=1e-6)
@@ -149,7 +149,7 @@ def test_prism_volume_is_polygon_area_times_height():
     p = ENTRIES["prism_hex"]["params"]
     n, r, h = p["num_sides"], p["circumradius_m"], p["height_m"]
     area = 0.5 * n * r**2 * np.sin(2 * np.pi / n)
-    assert load_object("prism_hex").trimesh.volume == pytest.approx(area * h, rel=1e-6)
+    assert load_named_object("prism_hex").trimesh.volume == pytest.approx(area * h, rel=1e-6)
 
 
 def test_tape_roll_volume_is_an_annulus():
@@ -157,12 +157,12 @@ def test_tape_roll_volume_is_an_annulus():
     n = p["sections"]
     polygon = 0.5 * n * np.sin(2 * np.pi / n)  # area of a unit-circumradius n-gon
     expected = polygon * (p["outer_radius_m"] ** 2 - p["inner_radius_m"] ** 2) * p["width_m"]
-    assert load_object("tape_roll").trimesh.volume == pytest.approx(expected, rel=1e-6)
+    assert load_named_object("tape_roll").trimesh.volume == pytest.approx(expected, rel=1e-6)
 
 
 def test_loading_is_cached_and_specs_are_hashable_and_picklable():
     spec = load_object_set("impossible").spec("torus")
-    assert load_object(spec) is load_object("torus") is spec.load()
+    assert load_named_object(spec) is load_named_object("torus") is spec.load()
     assert pickle.loads(pickle.dumps(spec)) == spec
     assert hash(spec) == hash(pickle.loads(pickle.dumps(spec)))
 
@@ -277,7 +277,7 @@ def test_heightfield_solid_is_closed_with_the_integrated_volume():
 
 def test_adversarial_surfaces_are_textured_on_both_faces():
     """Flat-faced resting poses would expose a sealable face; ridges go top and bottom."""
-    obj = load_object("ridged_block")
+    obj = load_named_object("ridged_block")
     normals = obj.face_normals
     areas = obj.trimesh.area_faces
     horizontal = np.abs(normals[:, 2]) > 0.999
@@ -295,7 +295,7 @@ def test_unknown_names_suggest_close_matches():
     with pytest.raises(ValueError, match="did you mean 'box_cube'"):
         load_object_set("basic").load("box_cub")
     with pytest.raises(ValueError, match="did you mean 'torus'"):
-        load_object("torsu")
+        load_named_object("torsu")
     with pytest.raises(ValueError, match="did you mean 'duck_vhacd'"):
         load_pybullet_objects(names=["duck"])
 
@@ -340,7 +340,7 @@ def test_pybullet_random_urdfs_have_their_scale(name):
     spec = load_pybullet_objects(names=[name]).spec(name)
     scale = spec.params["visual"][0]["scale"]
     assert scale == [0.015, 0.015, 0.015]
-    obj = load_object(spec)
+    obj = load_named_object(spec)
     assert obj.mass_kg == pytest.approx(0.1)
     assert obj.trimesh.is_volume
     # Merging convex parts by a union keeps the bounding box.
@@ -352,7 +352,7 @@ def test_pybullet_origin_rotation_is_applied():
 
     Its visual mesh has a hole and unmerged edges that the repair ladder closes (it used to
     fall back to the collision box)."""
-    lego = load_object("pybullet/lego")
+    lego = load_named_object("pybullet/lego")
     assert any("filled holes" in r for r in lego.repairs)
     np.testing.assert_allclose(np.sort(lego.extents), [0.023, 0.032, 0.032], atol=5e-4)
     np.testing.assert_allclose(lego.extents[2], 0.023, atol=1e-4)
@@ -392,7 +392,7 @@ def test_multi_part_obj_is_merged_by_a_union(tmp_path):
     trimesh.util.concatenate([a, b]).export(tmp_path / "two.obj")
     urdf = _write_urdf(tmp_path, "two.obj", scale="0.02 0.04 0.06", xyz="0.1 0 0")
     spec = _parse_urdf_spec("thing", urdf, tmp_path)
-    obj = load_object(spec)
+    obj = load_named_object(spec)
     np.testing.assert_allclose(obj.extents, [0.03, 0.04, 0.06], atol=1e-9)
     assert obj.trimesh.volume == pytest.approx(1.5 * 0.02 * 0.04 * 0.06)
     assert obj.bounds[0, 0] == pytest.approx(0.1 - 0.01)  # the origin's xyz is applied
@@ -407,7 +407,7 @@ def test_open_meshes_are_skipped_with_a_warning(tmp_path, caplog):
     )
     good = load_object_set("basic").spec("box_cube")
     with pytest.raises(MeshError, match="closed volume"):
-        load_object(bad)
+        load_named_object(bad)
     with caplog.at_level(logging.WARNING, logger="suctionkit.objects"):
         loaded = ObjectSet("mixed", (good, bad)).load_all(skip_invalid=True)
     assert [o.name for o in loaded] == ["box_cube"]
@@ -443,7 +443,7 @@ def _seal_fraction(name, n=300):
     from suctionkit.contact import compute_seal, sample_surface_grasps
 
     rng = np.random.default_rng(0)
-    obj = load_object(name)
+    obj = load_named_object(name)
     return float(np.mean(compute_seal(obj, sample_surface_grasps(obj, n, rng), rng=rng).sealed))
 
 
@@ -460,7 +460,7 @@ def test_adversarial_objects_have_few_sealable_points_and_basic_ones_many():
 # ------------------------------------------------------------------------------ corpus
 
 # Refused before the repair ladder, measured on this project's machine: by the URDF loader
-# (14) and by load_object on the random meshes themselves (23).
+# (14) and by load_named_object on the random meshes themselves (23).
 REFUSED_BEFORE_URDF = [86, 168, 316, 338, 378, 395, 444, 505, 703, 748, 782, 806, 895, 990]
 REFUSED_BEFORE_MESH = [37, 99, 110, 121, 168, 230, 295, 302, 315, 384, 395, 429, 433, 439, 454,
                        523, 720, 741, 782, 815, 824, 853, 922]  # fmt: skip
@@ -469,9 +469,9 @@ UNLOADABLE = {168: "NaN or infinite"}  # every vertex of its visual and collisio
 
 @pytest.mark.slow
 def test_every_pybullet_mesh_loads_or_raises_a_mesh_error(capsys):
-    """Every mesh of every URDF in pybullet_data goes through load_object; the only exception
+    """Every mesh of every URDF in pybullet_data goes through load_named_object; the only exception
     allowed is MeshError, and it names the file."""
-    from suctionkit.mesh import load_object as load_mesh
+    from suctionkit.mesh import load_named_object as load_mesh
     from suctionkit.objects.pybullet import list_urdf_meshes
 
     rows = list_urdf_meshes()
@@ -498,16 +498,16 @@ def test_every_pybullet_mesh_loads_or_raises_a_mesh_error(capsys):
 @pytest.mark.slow
 @pytest.mark.parametrize("index", sorted(set(REFUSED_BEFORE_URDF) | set(REFUSED_BEFORE_MESH)))
 def test_random_urdfs_refused_before_now_load_under_auto(index):
-    from suctionkit.mesh import load_object as load_mesh
+    from suctionkit.mesh import load_named_object as load_mesh
 
     name = f"random_{index:03d}"
     spec = load_pybullet_objects(names=[name]).spec(name)
     mesh_file = f"{spec.params['data_root']}/random_urdfs/{index:03d}/{index:03d}.obj"
     if index in UNLOADABLE:
         with pytest.raises(MeshError, match=UNLOADABLE[index]):
-            load_object(spec)
+            load_named_object(spec)
         return
-    obj = load_object(spec)
+    obj = load_named_object(spec)
     assert obj.trimesh.is_watertight and obj.trimesh.volume > 0
     mesh = load_mesh(mesh_file, scale=0.015, compute_poses=False)
     assert mesh.trimesh.is_watertight and mesh.trimesh.volume > 0

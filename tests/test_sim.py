@@ -544,12 +544,12 @@ def test_every_bundled_object_settles_and_is_judged():
     Slow on a fresh cache: the adversarial meshes' decompositions take about 2.5 minutes once.
     """
     from evaluation.sim import SimWorld, TrialReason
-    from suctionkit.objects import load_object, load_object_set
+    from suctionkit.objects import load_named_object, load_object_set
 
     reasons = {r.value for r in TrialReason}
     for set_name in ("basic", "typical", "adversarial"):
         for spec in load_object_set(set_name).specs:
-            obj = load_object(spec.name)
+            obj = load_named_object(spec.name)
             T = settle_object(obj, np.random.default_rng(0))
             z = (obj.vertices @ T[:3, :3].T + T[:3, 3])[:, 2]
             assert -1e-3 < z.min() < 2.5e-3, spec.name

@@ -169,7 +169,7 @@ def resolve_object(spec: str, repair: str = "auto"):
     ConfigError
         Neither a mesh file nor a known object (the message suggests close names).
     """
-    from suctionkit.objects import load_object as load_fixture_object
+    from suctionkit.objects import load_named_object as load_fixture_object
 
     path = Path(spec)
     if path.suffix.lower() in MESH_SUFFIXES or path.is_file():
@@ -179,7 +179,7 @@ def resolve_object(spec: str, repair: str = "auto"):
 
 def load_trial_object(object_set: str, name: str):
     """The object a trial names (cached by ``suctionkit.objects``)."""
-    from suctionkit.objects import load_object as load_fixture_object
+    from suctionkit.objects import load_named_object as load_fixture_object
     from suctionkit.objects import load_object_set
 
     if object_set:

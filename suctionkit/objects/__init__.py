@@ -28,7 +28,7 @@ _EXPORTS = {
     "ObjectSpec": "suctionkit.objects.spec",
     "ObjectSet": "suctionkit.objects.spec",
     "load_object_set": "suctionkit.objects.sources",
-    "load_object": "suctionkit.objects.sources",
+    "load_named_object": "suctionkit.objects.sources",
     "available_object_sets": "suctionkit.objects.sources",
     "OBJECT_SET_NAMES": "suctionkit.objects.sources",
     "load_object_folder": "suctionkit.objects.folder",

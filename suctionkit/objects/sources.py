@@ -81,7 +81,7 @@ def load_object_set(
     )
 
 
-def load_object(spec_or_name: ObjectSpec | str, repair: str = DEFAULT_REPAIR) -> ObjectModel:
+def load_named_object(spec_or_name: ObjectSpec | str, repair: str = DEFAULT_REPAIR) -> ObjectModel:
     """Load an object from its spec or by name, cached per process.
 
     Parameters
@@ -112,7 +112,7 @@ def load_object(spec_or_name: ObjectSpec | str, repair: str = DEFAULT_REPAIR) ->
 
 
 def find_spec(name: str, repair: str = DEFAULT_REPAIR) -> ObjectSpec:
-    """The spec of a named object (see :func:`load_object`)."""
+    """The spec of a named object (see :func:`load_named_object`)."""
     if "/" in name:
         set_name, obj_name = name.split("/", 1)
         if set_name in OBJECT_SET_NAMES:
