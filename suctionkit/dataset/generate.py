@@ -41,6 +41,7 @@ from suctionkit.constants import TARGET_MASS_KG
 from suctionkit.dataset.layout import (
     CONFIG_NAME,
     DEFAULT_DATAPOINTS_PER_FILE,
+    HAND_POSE_COLUMNS,
     NPZ_KEY,
     TENSORS_DIR,
     DatasetError,
@@ -764,11 +765,10 @@ def pack_dataset(out_dir, specs, tasks, done, config, fingerprint, val_objects, 
         flush(final=False)
     flush(final=True)
 
-    cat = (lambda xs, dt: np.concatenate(xs) if xs else np.zeros(0, dt))  # noqa: E731
-    image_labels = cat(image_labels, np.int32)
-    obj_labels = cat(obj_labels, np.int32)
-    rwr = cat(rwr_all, np.float32)
-    seal = cat(seal_all, np.uint8).astype(bool)
+    image_labels = _concatenate(image_labels, np.int32)
+    obj_labels = _concatenate(obj_labels, np.int32)
+    rwr = _concatenate(rwr_all, np.float32)
+    seal = _concatenate(seal_all, np.uint8).astype(bool)
     n = len(rwr)
     splits = compute_splits(image_labels, obj_labels, [s.name for s in specs], val_objects,
                             config.seed)
@@ -787,8 +787,7 @@ def pack_dataset(out_dir, specs, tasks, done, config, fingerprint, val_objects, 
         "label_threshold": config.label_threshold,
         "positive_fraction": stats["positive_fraction"],
         "label_stats": stats,
-        "hand_pose_columns": list(__import__(
-            "suctionkit.dataset.layout", fromlist=["HAND_POSE_COLUMNS"]).HAND_POSE_COLUMNS),
+        "hand_pose_columns": list(HAND_POSE_COLUMNS),
         "skipped_objects": skipped,
         "seconds": round(seconds, 2),
         "software": describe_software(),
@@ -798,6 +797,10 @@ def pack_dataset(out_dir, specs, tasks, done, config, fingerprint, val_objects, 
     save_json(out_dir / CONFIG_NAME, data)
     write_card(out_dir, data, objects)
     return GenerationSummary(out_dir, n, stats["positive_fraction"], seconds, 0, 0, skipped)
+
+
+def _concatenate(parts: list[np.ndarray], dtype) -> np.ndarray:
+    return np.concatenate(parts) if parts else np.zeros(0, dtype)
 
 
 def describe_software() -> dict:
