@@ -460,7 +460,7 @@ def test_adversarial_objects_have_few_sealable_points_and_basic_ones_many():
 # ------------------------------------------------------------------------------ corpus
 
 # Refused before the repair ladder, measured on this project's machine: by the URDF loader
-# (14) and by load_named_object on the random meshes themselves (23).
+# (14) and by suctionkit.load_object on the random meshes themselves (23).
 REFUSED_BEFORE_URDF = [86, 168, 316, 338, 378, 395, 444, 505, 703, 748, 782, 806, 895, 990]
 REFUSED_BEFORE_MESH = [37, 99, 110, 121, 168, 230, 295, 302, 315, 384, 395, 429, 433, 439, 454,
                        523, 720, 741, 782, 815, 824, 853, 922]  # fmt: skip
@@ -469,9 +469,9 @@ UNLOADABLE = {168: "NaN or infinite"}  # every vertex of its visual and collisio
 
 @pytest.mark.slow
 def test_every_pybullet_mesh_loads_or_raises_a_mesh_error(capsys):
-    """Every mesh of every URDF in pybullet_data goes through load_named_object; the only exception
+    """Every mesh of every URDF in pybullet_data goes through suctionkit.load_object; the only exception
     allowed is MeshError, and it names the file."""
-    from suctionkit.mesh import load_named_object as load_mesh
+    from suctionkit.mesh import load_object as load_mesh
     from suctionkit.objects.pybullet import list_urdf_meshes
 
     rows = list_urdf_meshes()
@@ -498,7 +498,7 @@ def test_every_pybullet_mesh_loads_or_raises_a_mesh_error(capsys):
 @pytest.mark.slow
 @pytest.mark.parametrize("index", sorted(set(REFUSED_BEFORE_URDF) | set(REFUSED_BEFORE_MESH)))
 def test_random_urdfs_refused_before_now_load_under_auto(index):
-    from suctionkit.mesh import load_named_object as load_mesh
+    from suctionkit.mesh import load_object as load_mesh
 
     name = f"random_{index:03d}"
     spec = load_pybullet_objects(names=[name]).spec(name)
