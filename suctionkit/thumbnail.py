@@ -23,7 +23,8 @@ OUT_PX = 32
 CHUNK = 2048
 """Grasps per remap call (large enough to amortise the call, small enough to stay in cache)."""
 MAX_REMAP_ROWS = 32000
-"""OpenCV's remap takes maps with fewer than 32767 rows; batches are remapped in chunks."""
+"""OpenCV's remap takes maps with fewer than 32767 rows and columns; batches are remapped in
+chunks."""
 
 
 def compute_image_axes(grasps: SuctionGrasps, fx: float = 1.0, fy: float = 1.0) -> np.ndarray:
@@ -182,7 +183,12 @@ def compute_thumbnails(
     missing = np.float32(missing_value)
     flat = out.reshape(n, out_px * out_px)
     corners = [0, out_px - 1, out_px * (out_px - 1), out_px * out_px - 1]
-    chunk = max(1, min(CHUNK, MAX_REMAP_ROWS, n))
+    # OpenCV's remap takes maps under 32767 columns and rows: a batch is one row per thumbnail
+    # when a thumbnail has fewer samples than that, else one row per thumbnail row.
+    wide = out_px * out_px < MAX_REMAP_ROWS
+    if not wide and out_px >= MAX_REMAP_ROWS:
+        raise DepthError(f"out_px={out_px} is too large (OpenCV remaps under {MAX_REMAP_ROWS})")
+    chunk = max(1, min(CHUNK, MAX_REMAP_ROWS if wide else MAX_REMAP_ROWS // out_px, n))
     buffers = np.empty((2, chunk, out_px, out_px), dtype=np.float32)
     for start in range(0, n, chunk):
         rows = slice(start, min(n, start + chunk))
@@ -195,17 +201,20 @@ def compute_thumbnails(
             image_scale,
             (buffers[0, :m], buffers[1, :m]),
         )
-        mu = mu.reshape(m, -1)
-        mv = mv.reshape(m, -1)
+        shape = (m, out_px * out_px) if wide else (m * out_px, out_px)
+        mu_r, mv_r = mu.reshape(shape), mv.reshape(shape)
         if weight is None:
             cv2.remap(
-                clean, mu, mv, cv2.INTER_LINEAR, dst=flat[rows], borderMode=cv2.BORDER_REPLICATE
+                clean, mu_r, mv_r, cv2.INTER_LINEAR, dst=flat[rows].reshape(shape),
+                borderMode=cv2.BORDER_REPLICATE,
             )
         else:
-            num = cv2.remap(clean, mu, mv, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
-            den = cv2.remap(weight, mu, mv, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
+            num = cv2.remap(clean, mu_r, mv_r, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
+            den = cv2.remap(weight, mu_r, mv_r, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
             ok = den > 1e-3
-            flat[rows] = np.where(ok, num / np.where(ok, den, 1.0), missing)
+            flat[rows] = np.where(ok, num / np.where(ok, den, 1.0), missing).reshape(m, -1)
+        mu = mu.reshape(m, -1)
+        mv = mv.reshape(m, -1)
         # Samples outside the image are missing. The grid is an affine image of a square, so a
         # thumbnail whose four corners are inside lies inside; test samples only for the rest.
         cu, cv_ = mu[:, corners], mv[:, corners]

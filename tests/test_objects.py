@@ -469,8 +469,8 @@ UNLOADABLE = {168: "NaN or infinite"}  # every vertex of its visual and collisio
 
 @pytest.mark.slow
 def test_every_pybullet_mesh_loads_or_raises_a_mesh_error(capsys):
-    """Every mesh of every URDF in pybullet_data goes through suctionkit.load_object; the only exception
-    allowed is MeshError, and it names the file."""
+    """Every mesh of every URDF in pybullet_data goes through suctionkit.load_object; the only
+    exception allowed is MeshError, and it names the file."""
     from suctionkit.mesh import load_object as load_mesh
     from suctionkit.objects.pybullet import list_urdf_meshes
 

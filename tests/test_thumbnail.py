@@ -92,6 +92,27 @@ def test_batch_equals_singles_and_no_downsampling_path(rng):
         )
 
 
+@pytest.mark.parametrize("missing", [False, True])
+def test_large_thumbnails_beyond_opencvs_map_width(missing):
+    """A thumbnail of 200 x 200 samples (over OpenCV's 32767 map columns when laid out one
+    thumbnail per row; the dense GQ-CNN asks for such crops) matches its definition."""
+    depth = GRADIENT_U.depth_m.copy()
+    if missing:
+        depth[:5, :5] = np.nan  # the weighted path
+    im = DepthImage(depth, CAM)
+    g = SuctionGrasps.concatenate(
+        [grasp_at_centre([0.3, 0.0, 1.0]), grasp_at_centre([0.0, 0.3, 1.0])]
+    )
+    th = compute_thumbnails(im, g, crop_px=200, out_px=200)
+    axes = compute_image_axes(g, CAM.fx, CAM.fy)
+    for k in range(2):
+        np.testing.assert_allclose(
+            th[k, 20:-20, 20:-20],
+            expected((150.0, 150.0), axes[k], "u", out=200, crop=200)[20:-20, 20:-20],
+            atol=2e-5,
+        )
+
+
 def test_missing_depth_and_outside_image(rng):
     depth = GRADIENT_U.depth_m.copy()
     depth[:, :150] = np.nan  # left half missing
