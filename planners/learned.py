@@ -1,7 +1,7 @@
 """Learned planners: a GQ-CNN (paper Sec. VI) with the cross-entropy method, and its dense,
 fully convolutional form (Dex-Net 4.0 FC-GQ-CNN style).
 
-``gqcnn`` / ``gqcnn_adv``
+``gqcnn`` / ``gqcnn_adv`` / ``gqcnn_image``
     The cross-entropy method with the authors' replication settings: 250 seed grasps drawn
     uniformly over qualifying object pixels (approach = inward image normal, within
     ``max_approach_angle_deg`` of the optical axis), then 3 iterations of: keep the top 25 % by
@@ -367,6 +367,19 @@ class GQCNNPlanner(LearnedPlanner):
             rows, cols = r[keep], c[keep]
             grasps = grasps_at_pixels(obs, context, rows, cols)
         return grasps
+
+
+class GQCNNImagePlanner(GQCNNPlanner):
+    """Learned: GQ-CNN trained on the grasps a policy sees, with the cross-entropy method.
+
+    The same policy and parameters as ``gqcnn`` (:class:`GQCNNPlanner`); ``weights=None`` is the
+    shipped ``gqcnn-dn3-image`` model, trained on the ``dexnet3-image`` preset: the ``dexnet3``
+    objects, but each datapoint's grasp is drawn from its noisy image the way this policy draws
+    candidates (image normal, deprojected noisy depth) and labelled where the tool would touch
+    the true mesh. The paper's mesh-normal grasps are exact where test-time candidates are not.
+    """
+
+    default_weights = "gqcnn-dn3-image"
 
 
 class GQCNNAdvPlanner(GQCNNPlanner):

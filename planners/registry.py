@@ -147,6 +147,13 @@ BUILTIN_SPECS = (
         "builtin",
     ),
     PlannerSpec(
+        "gqcnn_image",
+        "planners.learned:GQCNNImagePlanner",
+        "learned: GQ-CNN trained on image-drawn grasps (dexnet3-image), cross-entropy method",
+        False,
+        "builtin",
+    ),
+    PlannerSpec(
         "fc_gqcnn",
         "planners.learned:FCGQCNNPlanner",
         "learned: fully convolutional GQ-CNN (Dex-Net 3.0 weights) scoring every window at once",

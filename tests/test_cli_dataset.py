@@ -53,3 +53,17 @@ def test_generate_info_show(tmp_path, capsys):
 def test_info_names_a_folder_that_is_not_a_dataset(tmp_path, capsys):
     assert main(["dataset", "info", str(tmp_path)]) == 2
     assert "no tensors/" in capsys.readouterr().err
+
+
+def test_generate_with_image_grasps(tmp_path, capsys):
+    write_tiny_objects(tmp_path / "objects")
+    out = tmp_path / "out"
+    args = ["dataset", "generate", "--objects", str(tmp_path / "objects"), "--out", str(out),
+            "--grasp-source", "image", "--grasps-per-image", "30", "--noise", "carmine",
+            "--stable-poses", "1", "--images-per-pose", "2", "--workers", "1", "--no-progress"]
+    assert main(args) == 0
+    config = json.loads((out / "config.json").read_text())["generation"]["config"]
+    assert (config["grasp_source"], config["grasps_per_image"], config["noise"]) == (
+        "image", 30, "carmine")
+    assert "each image's own" in (out / "README.md").read_text()
+    assert np.bincount(open_dataset(out).load_field("image_labels")).max() <= 30

@@ -246,11 +246,88 @@ def test_box_labels_top_centre_positive_edges_negative():
     assert label[edge].mean() == 0.0
 
 
+def test_image_grasps_are_the_planners_candidates_labelled_on_the_mesh():
+    """grasp_source="image": a box seen from above. The grasps are the image's own (deprojected
+    depth at their pixel, approach along the image normal, pixels on the object); on the top
+    face, those over the centre are positive and those at the edges negative."""
+    from suctionkit.camera import CameraIntrinsics, create_look_at
+    from suctionkit.dataset.generate import compute_image_grasps
+    from suctionkit.geometry import invert_transform, transform_points
+    from suctionkit.render import render_depth
+    from suctionkit.scene import create_scene
+
+    extents = np.array([0.10, 0.08, 0.04])
+    obj = create_box(tuple(extents), mass_kg=0.3, name="box")
+    config = DatasetConfig(grasp_source="image", grasps_per_image=400, stable_poses=1)
+    T_world_object = obj.stable_poses[0]
+    top = T_world_object[:3, 3] + [0.0, 0.0, extents[2] / 2]
+    T_world_camera = create_look_at(top + [0.0, 0.0, 0.6], top, up=(0.0, 1.0, 0.0))
+    intrinsics = CameraIntrinsics.primesense()
+    image = render_depth(create_scene(obj, T_world_object), intrinsics, T_world_camera,
+                         compute_normals=False)
+    T_camera_object = invert_transform(T_world_camera) @ T_world_object
+    seen, rwr, sealed = compute_image_grasps(
+        obj, image, T_world_object, T_camera_object, config, np.random.default_rng(0)
+    )
+    assert 300 <= len(seen) <= 400 and rwr.shape == sealed.shape == (len(seen),)
+    u, v = np.rint(seen.pixels).astype(int).T
+    assert image.mask[v, u].all(), "every grasp is drawn on an object pixel"
+    np.testing.assert_allclose(seen.points[:, 2], image.depth_m[v, u], atol=1e-6)
+    assert np.all(seen.approaches[:, 2] >= np.cos(np.deg2rad(30.0)) - 1e-9)
+    offset = np.abs(transform_points(invert_transform(T_camera_object), seen.points)[:, :2])
+    label = sealed & (rwr > 0.2)
+    centre = np.linalg.norm(offset, axis=1) < 0.005
+    edge = np.any(offset > extents[:2] / 2 - 0.002, axis=1)
+    assert centre.sum() >= 3 and edge.sum() >= 3
+    assert label[centre].mean() >= 0.9
+    assert label[edge].mean() == 0.0
+
+
+def test_image_grasps_are_moved_along_the_approach_onto_the_surface():
+    """A noisy image puts a grasp millimetres above or inside the true surface; its label is
+    that of the point the tool touches moving along the approach. A line that misses the object
+    keeps its point."""
+    from suctionkit.dataset.generate import project_along_approach
+    from suctionkit.grasp import SuctionGrasps
+
+    obj = create_box((0.1, 0.08, 0.04), mass_kg=0.3, name="box")
+    top = obj.vertices[:, 2].max()
+    points = [[0.01, 0.0, top + 0.003], [0.0, 0.01, top - 0.003], [0.3, 0.0, top]]
+    down = [[0.0, 0.0, -1.0]] * 3
+    grasps = SuctionGrasps.from_arrays(points, down, frame="object", pixels=np.zeros((3, 2)))
+    moved = project_along_approach(obj, grasps)
+    np.testing.assert_allclose(moved.points[:2, 2], top, atol=1e-6)
+    np.testing.assert_allclose(moved.points[:, :2], np.asarray(points)[:, :2])
+    np.testing.assert_array_equal(moved.points[2], points[2])
+    np.testing.assert_array_equal(moved.approaches, grasps.approaches)
+
+
+def test_image_grasp_source_end_to_end_is_deterministic(tmp_path):
+    specs = write_tiny_objects(tmp_path / "objects")
+    config = TINY.replace(grasp_source="image", grasps_per_image=40, noise="carmine")
+    generate_dataset(specs, tmp_path / "a", config)
+    generate_dataset(specs, tmp_path / "b", config, workers=2)
+    assert _digest(tmp_path / "a") == _digest(tmp_path / "b")
+    ds = open_dataset(tmp_path / "a")
+    generation = ds.config["generation"]["config"]
+    assert generation["grasp_source"] == "image" and generation["noise"] == "carmine"
+    images = ds.load_field("image_labels")
+    assert np.bincount(images).max() <= 40
+    positive = ds.load_field("seal").astype(bool) & (
+        ds.load_field("robust_suction_wrench_resistance") > 0.2
+    )
+    assert 0 < positive.sum() < len(positive)
+
+
 def test_bad_configuration_and_objects(tmp_path):
     with pytest.raises(ConfigError, match="grasps_per_object"):
         DatasetConfig(grasps_per_object=0)
     with pytest.raises(ConfigError, match="noise"):
         DatasetConfig(noise="loud")
+    with pytest.raises(ConfigError, match="grasp_source"):
+        DatasetConfig(grasp_source="surface")
+    with pytest.raises(ConfigError, match="grasps_per_image"):
+        DatasetConfig(grasps_per_image=0)
     with pytest.raises(ConfigError, match="unique"):
         generate_dataset([MeshSpec("a", tmp_path / "a.obj")] * 2, tmp_path / "o", TINY)
     with pytest.raises(ConfigError, match="backend"):

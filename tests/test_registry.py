@@ -26,6 +26,7 @@ BUILTINS = {
     "robust_wrench_resistance",
     "gqcnn",
     "gqcnn_adv",
+    "gqcnn_image",
     "fc_gqcnn",
 }
 

@@ -28,6 +28,7 @@ from pathlib import Path
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from suctionkit.cli.objectargs import add_repair_argument, object_folder, positive_int
+    from suctionkit.dataset.generate import GRASP_SOURCES, NOISE_MODELS
     from suctionkit.dataset.presets import PRESETS
 
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
@@ -46,8 +47,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                      help="most probable stable poses per object")
     gen.add_argument("--images-per-pose", type=positive_int, metavar="K")
     gen.add_argument("--seed", type=int, default=None, metavar="S")
-    gen.add_argument("--noise", choices=("none", "paper"), default=None,
-                     help="depth noise at generation (default none: noise is added in training)")
+    gen.add_argument("--noise", choices=NOISE_MODELS, default=None,
+                     help="depth noise at generation: none (the default for mesh grasps: noise "
+                     "is added in training), paper, or a sensor preset (carmine, gp)")
+    gen.add_argument("--grasp-source", choices=GRASP_SOURCES, default=None,
+                     help="mesh: the paper's surface grasps (default); image: each image's own "
+                     "grasps, drawn as the image planners draw their candidates")
+    gen.add_argument("--grasps-per-image", type=positive_int, metavar="N",
+                     help="grasps drawn per image with --grasp-source image (default 60)")
     gen.add_argument("--threshold", type=float, default=None,
                      help="the binary label threshold stored for training (default 0.2)")
     gen.add_argument("--workers", type=positive_int, default=os.cpu_count() or 1, metavar="W")
@@ -118,6 +125,8 @@ def _generate(args) -> int:
         "images_per_pose": args.images_per_pose,
         "seed": args.seed,
         "noise": args.noise,
+        "grasp_source": args.grasp_source,
+        "grasps_per_image": args.grasps_per_image,
         "label_threshold": args.threshold,
     }
     config = config.replace(**{k: v for k, v in changes.items() if v is not None})

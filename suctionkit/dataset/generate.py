@@ -8,10 +8,14 @@ For every (object, stable pose) task:
    samples, with gravity along the pose (the paper's perturbation model, 1 kg target mass);
 3. ``images_per_pose`` depth images: the object in that pose at a random planar pose on the
    table, seen by a camera from the paper's distribution, rendered by ray casting;
-4. the grasps seen in each image: the target projects inside the image on the object and is not
-   occluded (the rendered depth at its pixel is its own), and the approach is within
-   ``max_approach_angle_deg`` of the optical axis; each gets a 96 -> 32 px thumbnail rotated so
-   that the approach points down the middle column, and its pose row.
+4. (``grasp_source="mesh"``, the paper's) the grasps seen in each image: the target projects
+   inside the image on the object and is not occluded (the rendered depth at its pixel is its
+   own), and the approach is within ``max_approach_angle_deg`` of the optical axis; each gets
+   a 96 -> 32 px thumbnail rotated so that the approach points down the middle column, and its
+   pose row.
+   With ``grasp_source="image"``, steps 1-2 and 4 are replaced by each image's own grasps,
+   drawn the way the image planners draw candidates, labelled on the true mesh in that image's
+   pose (:func:`compute_image_grasps`).
 
 Each task draws from its own seed sequence ``(seed, object name, pose)``, so the bytes of the
 dataset do not depend on the number of workers, the order tasks finish in, or the backend.
@@ -93,6 +97,14 @@ training-time default; the continuous value is always stored.
 STREAM_GRASPS = 1
 STREAM_LABELS = 2
 STREAM_IMAGES = 3
+NOISE_MODELS = ("none", "paper", "carmine", "gp")
+"""``DatasetConfig.noise`` values: none, the paper's training noise, or a sensor preset."""
+GRASP_SOURCES = ("mesh", "image")
+GRASP_SOURCE_NOTES = {
+    "mesh": "the paper's: surface points of the mesh, approached along the mesh normal",
+    "image": "each image's own, drawn as the image planners draw candidates (noisy depth, "
+    "image normals), labelled on the true mesh",
+}
 
 
 @dataclass(frozen=True)
@@ -127,9 +139,22 @@ class DatasetConfig(ConfigMixin):
     planar_range_m : float
         Half-width of the square of planar object positions (the paper: 0.1 m).
     noise : str
-        ``"none"`` (default: the authors add noise while training) or ``"paper"``: the paper's
+        ``"none"`` (default: the authors add noise while training), ``"paper"``: the paper's
         Gamma and correlated Gaussian noise (Appendix V) applied to each rendered image, with the
-        coarse noise grid spaced 12 px so that it matches the authors' thumbnail-space noise.
+        coarse noise grid spaced 12 px so that it matches the authors' thumbnail-space noise, or
+        a sensor preset of :data:`suctionkit.sensor.DEPTH_NOISE_PRESETS` (``"carmine"``, the
+        evaluation's sensor, or ``"gp"``).
+    grasp_source : str
+        Where a datapoint's grasp comes from. ``"mesh"`` (the paper's): the object's surface
+        grasps with their mesh normals, shared by every image of the object. ``"image"``: each
+        rendered (noisy) image's own grasps, drawn the way the image planners draw their
+        candidates (:func:`suctionkit.candidates.sample_image_grasps`: uniform over object
+        pixels, point deprojected from the noisy depth, approach along the image's estimated
+        normal), then labelled on the true mesh in the image's true pose where the tool moving
+        along the approach would touch it (:func:`project_along_approach`). Training then sees
+        exactly the grasps the policy will score.
+    grasps_per_image : int
+        Grasps drawn per image when ``grasp_source="image"`` (fewer when fewer pixels qualify).
     label_threshold : float
         Default binary threshold stored for training (see :data:`LABEL_THRESHOLD`).
     datapoints_per_file : int
@@ -152,6 +177,8 @@ class DatasetConfig(ConfigMixin):
     camera_polar_rad: tuple = (0.01 * np.pi, 0.1 * np.pi)
     planar_range_m: float = 0.1
     noise: str = "none"
+    grasp_source: str = "mesh"
+    grasps_per_image: int = 60
     label_threshold: float = LABEL_THRESHOLD
     datapoints_per_file: int = DEFAULT_DATAPOINTS_PER_FILE
     seed: int = 0
@@ -163,6 +190,7 @@ class DatasetConfig(ConfigMixin):
             "images_per_pose",
             "num_robust_samples",
             "datapoints_per_file",
+            "grasps_per_image",
         ):
             value = getattr(self, name)
             if int(value) != value or value < 1:
@@ -180,8 +208,15 @@ class DatasetConfig(ConfigMixin):
             raise ConfigError(f"DatasetConfig.target_mass_kg={self.target_mass_kg!r} must be > 0")
         if self.camera != "primesense":
             raise ConfigError(f"DatasetConfig.camera={self.camera!r}: known presets: primesense")
-        if self.noise not in ("none", "paper"):
-            raise ConfigError(f"DatasetConfig.noise={self.noise!r}: use 'none' or 'paper'")
+        if self.noise not in NOISE_MODELS:
+            raise ConfigError(
+                f"DatasetConfig.noise={self.noise!r}: use one of {', '.join(NOISE_MODELS)}"
+            )
+        if self.grasp_source not in GRASP_SOURCES:
+            raise ConfigError(
+                f"DatasetConfig.grasp_source={self.grasp_source!r}: use 'mesh' (the paper's "
+                "surface grasps) or 'image' (each image's own grasps, as the planners draw them)"
+            )
         object.__setattr__(self, "camera_radius_m", tuple(float(x) for x in self.camera_radius_m))
         object.__setattr__(
             self, "camera_polar_rad", tuple(float(x) for x in self.camera_polar_rad)
@@ -308,9 +343,83 @@ def compute_visible_grasps(grasps_object, T_camera_object, depth, intrinsics, co
 def _noise_model(config: DatasetConfig):
     if config.noise == "none":
         return None
-    from suctionkit.noise import DepthNoise
+    if config.noise == "paper":
+        from suctionkit.noise import DepthNoise
 
-    return DepthNoise(gp_rescale_factor=12.0)
+        return DepthNoise(gp_rescale_factor=12.0)
+    from suctionkit.sensor import create_depth_noise
+
+    return create_depth_noise(config.noise)
+
+
+CONTACT_SEARCH_M = (0.05, 0.02)
+"""How far before and beyond a grasp's point :func:`project_along_approach` looks for the
+surface: the judge's standoff and contact search (``evaluation.sim.JudgeConfig``)."""
+
+
+def project_along_approach(obj, grasps):
+    """Object-frame grasps moved along their approach onto the mesh, as a tool executes them.
+
+    A grasp drawn from a noisy image lies a few millimetres off the true surface (the sensor's
+    error), more than the contact model's surface tolerance. The tool moves along the approach
+    until it touches, so the label belongs to the first surface point on that line, searched
+    from ``CONTACT_SEARCH_M[0]`` before the point to ``CONTACT_SEARCH_M[1]`` beyond it. A grasp
+    whose line misses the object keeps its point (and is labelled invalid).
+    """
+    import open3d as o3d
+
+    from suctionkit.grasp import SuctionGrasps
+
+    before, beyond = CONTACT_SEARCH_M
+    v = grasps.approaches / np.linalg.norm(grasps.approaches, axis=1, keepdims=True)
+    origins = grasps.points - before * v
+    rays = np.concatenate([origins, v], axis=1).astype(np.float32)
+    t = obj.raycasting_scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy().astype(np.float64)
+    hit = np.isfinite(t) & (t <= before + beyond)
+    points = np.where(hit[:, None], origins + t[:, None] * v, grasps.points)
+    return SuctionGrasps(points, grasps.approaches, grasps.frame, pixels=grasps.pixels)
+
+
+def compute_image_grasps(obj, image, T_world_object, T_camera_object, config: DatasetConfig, rng):
+    """``grasp_source="image"``: one image's grasps, drawn as the image planners draw them, and
+    their labels on the true mesh in the image's true pose.
+
+    Returns
+    -------
+    grasps_camera : SuctionGrasps
+        Camera frame, with ``pixels``.
+    rwr : (M,) float32
+    sealed : (M,) bool
+    """
+    from suctionkit.candidates import sample_image_grasps
+    from suctionkit.contact.robust import compute_robustness
+    from suctionkit.errors import DepthError
+    from suctionkit.geometry import invert_transform
+
+    try:
+        seen = sample_image_grasps(
+            image,
+            config.grasps_per_image,
+            rng,
+            max_approach_angle_deg=config.max_approach_angle_deg,
+            margin_px=config.margin_px,
+        )
+    except DepthError:  # the object is out of view or hidden
+        seen = None
+    if seen is None or len(seen) == 0:
+        return None, np.zeros(0, np.float32), np.zeros(0, bool)
+    grasps_object = project_along_approach(
+        obj, seen.transformed(invert_transform(T_camera_object), "object")
+    )
+    result = compute_robustness(
+        obj,
+        grasps_object,
+        num_samples=config.num_robust_samples,
+        rng=rng,
+        T_world_object=T_world_object,
+        mass_kg=config.target_mass_kg,
+    )
+    return seen, result.quality.astype(np.float32), result.nominal_sealed & result.valid
 
 
 @lru_cache(maxsize=1)
@@ -346,8 +455,13 @@ def compute_task(obj, task: Task, config: DatasetConfig) -> tuple[dict[str, np.n
     if task.pose_index >= len(obj.stable_poses):
         return _empty_arrays(config), {"status": "no_pose", "stable_poses": len(obj.stable_poses)}
     intrinsics = _primesense()
-    grasps = compute_object_grasps(obj, config)
-    rwr, sealed = compute_pose_labels(obj, grasps, task.pose_index, config)
+    from_mesh = config.grasp_source == "mesh"
+    if from_mesh:
+        grasps = compute_object_grasps(obj, config)
+        rwr, sealed = compute_pose_labels(obj, grasps, task.pose_index, config)
+    else:
+        label_rng = task_rng(config.seed, obj.name, STREAM_LABELS, task.pose_index)
+        num_grasps, num_sealed, rwr_sealed = 0, 0, []
     rng = task_rng(config.seed, obj.name, STREAM_IMAGES, task.pose_index)
     noise = _noise_model(config)
     parts: list[dict[str, np.ndarray]] = []
@@ -363,7 +477,17 @@ def compute_task(obj, task: Task, config: DatasetConfig) -> tuple[dict[str, np.n
 
             image = image.with_depth(apply_depth_noise(image.depth_m, rng, noise))
         T_camera_object = invert_transform(T_world_camera) @ T_world_object
-        keep, seen = compute_visible_grasps(grasps, T_camera_object, image, intrinsics, config)
+        if from_mesh:
+            keep, seen = compute_visible_grasps(grasps, T_camera_object, image, intrinsics, config)
+            rwr_k, sealed_k = rwr[keep], sealed[keep]
+        else:
+            seen, rwr_k, sealed_k = compute_image_grasps(
+                obj, image, T_world_object, T_camera_object, config, label_rng
+            )
+            keep = np.arange(len(rwr_k))
+            num_grasps += len(keep)
+            num_sealed += int(sealed_k.sum())
+            rwr_sealed.append(rwr_k[sealed_k])
         if len(keep) == 0:
             continue
         thumbs = compute_thumbnails(
@@ -388,8 +512,8 @@ def compute_task(obj, task: Task, config: DatasetConfig) -> tuple[dict[str, np.n
             {
                 "depth_ims_tf_table": thumbs[..., None],
                 "hand_poses": poses.astype(np.float32),
-                "robust_suction_wrench_resistance": rwr[keep],
-                "seal": sealed[keep].astype(np.uint8),
+                "robust_suction_wrench_resistance": rwr_k,
+                "seal": sealed_k.astype(np.uint8),
                 "obj_labels": np.full(n, task.object_index, np.int32),
                 "pose_labels": np.full(n, task.index, np.int32),
                 "image_labels": np.full(n, task.index * config.images_per_pose + k, np.int32),
@@ -400,11 +524,15 @@ def compute_task(obj, task: Task, config: DatasetConfig) -> tuple[dict[str, np.n
         arrays = {f: np.concatenate([p[f] for p in parts]).astype(FIELD_DTYPES[f]) for f in FIELDS}
     else:
         arrays = _empty_arrays(config)
+    if not from_mesh:
+        rwr, sealed = np.concatenate(rwr_sealed or [np.zeros(0)]), None
     stats = {
         "status": "ok",
-        "grasps": len(grasps),
-        "sealed": int(sealed.sum()),
-        "rwr_hist": np.histogram(rwr[sealed], bins=10, range=(0.0, 1.0))[0].tolist(),
+        "grasps": len(grasps) if from_mesh else num_grasps,
+        "sealed": int(sealed.sum()) if from_mesh else num_sealed,
+        "rwr_hist": np.histogram(rwr[sealed] if from_mesh else rwr, bins=10, range=(0.0, 1.0))[
+            0
+        ].tolist(),
         "datapoints": int(len(arrays["obj_labels"])),
         "stable_pose_probability": float(obj.stable_pose_probabilities[task.pose_index]),
     }
@@ -915,6 +1043,7 @@ def write_card(out_dir: Path, data: dict, objects: list[dict]) -> None:
         f"| objects used | {sum('skipped' not in o for o in objects)} "
         f"({', '.join(f'{k} {v}' for k, v in sorted(classes.items()))}) |",
         f"| objects skipped | {len(data['skipped_objects'])} |",
+        f"| grasps | {GRASP_SOURCE_NOTES[cfg.get('grasp_source', 'mesh')]} |",
         f"| files | {len(data['file_sizes'])} of up to {data['datapoints_per_file']} datapoints |",
         f"| seal fraction | {stats['seal_fraction']:.3f} |",
         f"| positive fraction (seal and RWR > {data['label_threshold']}) | "

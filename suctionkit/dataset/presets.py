@@ -11,6 +11,11 @@ validation objects, so a model's object-wise figure is measured on objects it ne
     75 generated validation objects (seed 2) and 800-899. 700 / 175 objects: an 80/20
     object-wise split. 250 grasps per object (the paper's 375k grasps over 1,500 objects),
     3 stable poses, 5 images per pose: 463,358 datapoints.
+``dexnet3-image``
+    The objects of ``dexnet3``, with each image's own grasps (``grasp_source="image"``): 50
+    per image, drawn as the image planners draw candidates from the evaluation's sensor
+    (``carmine`` noise), labelled on the true mesh. The paper's mesh grasps carry exact
+    normals and positions that a planner never sees at test time; see ``docs/dataset.md``.
 ``dexnet3-adv``
     Adversarial-like generated objects only (the paper's ablation that trains on adversarial
     objects): 160 training objects (seed 3) and 40 validation objects (seed 4), 150 grasps, 3
@@ -81,6 +86,24 @@ PRESETS = {
         "dexnet3",
         "Dex-Net 3.0-style: generated objects of all three classes and pybullet random_urdfs",
         DatasetConfig(grasps_per_object=250, stable_poses=3, images_per_pose=5, seed=0),
+        (
+            ObjectSource("generated", "train", seed=1, count=300),
+            ObjectSource("random_urdfs", "train", start=0, stop=400),
+            ObjectSource("generated", "val", seed=2, count=75),
+            ObjectSource("random_urdfs", "val", start=800, stop=900),
+        ),
+    ),
+    "dexnet3-image": Preset(
+        "dexnet3-image",
+        "the dexnet3 objects with each image's own grasps, drawn as the planners draw them",
+        DatasetConfig(
+            stable_poses=3,
+            images_per_pose=5,
+            grasp_source="image",
+            grasps_per_image=50,
+            noise="carmine",
+            seed=0,
+        ),
         (
             ObjectSource("generated", "train", seed=1, count=300),
             ObjectSource("random_urdfs", "train", start=0, stop=400),

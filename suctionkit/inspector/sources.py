@@ -42,7 +42,8 @@ class TrialRecord:
         The planner's predicted quality (NaN when it gave none).
     success : bool
     reason : str
-        The judge's reason, or ``"no_grasp"``, ``"planner_error"``, ``"error"``.
+        The judge's reason (``evaluation.sim.TrialReason``), or one of the runner's:
+        ``"planner_error"``, ``"setup_error"``, ``"judge_error"``.
     error : str
     """
 
