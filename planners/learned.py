@@ -121,6 +121,8 @@ class LearnedContext:
         Camera-frame normals in the window (facing the camera).
     ok : (h, w) bool
         Pixels where a candidate may be drawn.
+    centroid : (3,) float64
+        Camera-frame centroid of the object's visible points (NaN when there are none).
     """
 
     mask: np.ndarray
@@ -128,6 +130,7 @@ class LearnedContext:
     normals: np.ndarray | None
     ok: np.ndarray | None
     dense: object | None = None
+    centroid: np.ndarray | None = None
 
     @property
     def is_empty(self) -> bool:
@@ -143,7 +146,7 @@ def compute_candidate_field(obs: Observation, max_approach_angle_deg: float, mar
     cloud = compute_object_cloud(obs)
     mask = cloud.mask
     if not mask.any():
-        return LearnedContext(mask, None, None, None)
+        return LearnedContext(mask, None, None, None, centroid=cloud.centroid)
     depth = obs.depth
     H, W = mask.shape
     rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
@@ -163,7 +166,7 @@ def compute_candidate_field(obs: Observation, max_approach_angle_deg: float, mar
         offset_px=(u0, v0),
         full_shape=(H, W),
     )
-    return LearnedContext(mask, (v0, v1, u0, u1), normals, ok)
+    return LearnedContext(mask, (v0, v1, u0, u1), normals, ok, centroid=cloud.centroid)
 
 
 def grasps_at_pixels(obs: Observation, ctx: LearnedContext, rows, cols) -> SuctionGrasps:
@@ -180,16 +183,38 @@ def grasps_at_pixels(obs: Observation, ctx: LearnedContext, rows, cols) -> Sucti
     return SuctionGrasps(points, approaches, frame="camera", pixels=pixels)
 
 
-def network_inputs(obs: Observation, grasps: SuctionGrasps, crop_px: int, out_px: int):
-    """Thumbnails (N, out, out) and pose inputs (N, 2) of camera-frame grasps, from their
-    projected pixels (rounded, see :data:`PIXEL_DECIMALS`)."""
-    from suctionkit.thumbnail import compute_pose_features, compute_thumbnails
+def pose_inputs_of(grasps: SuctionGrasps, pose_inputs=None, centroid=None) -> np.ndarray:
+    """The pose stream's inputs (N, K) float32 of camera-frame grasps (rounded, see
+    :data:`POSE_DECIMALS`): gripper depth and approach angle, then, when the architecture asks
+    for it, ``centroid_distance_m`` to the visible centroid ``centroid`` (3,)."""
+    from suctionkit.thumbnail import compute_pose_features
+
+    columns = [compute_pose_features(grasps).astype(np.float64)]
+    for name in tuple(pose_inputs or ())[2:]:
+        if name != "centroid_distance_m":
+            raise ValueError(f"unknown GQ-CNN pose input {name!r}")
+        if centroid is None:
+            raise ValueError("the centroid_distance_m pose input needs the object's centroid")
+        columns.append(np.linalg.norm(grasps.points - centroid, axis=1)[:, None])
+    return np.round(np.concatenate(columns, axis=1), POSE_DECIMALS).astype(np.float32)
+
+
+def network_inputs(
+    obs: Observation,
+    grasps: SuctionGrasps,
+    crop_px: int,
+    out_px: int,
+    pose_inputs=None,
+    centroid=None,
+):
+    """Thumbnails (N, out, out) and pose inputs (N, K) of camera-frame grasps, from their
+    projected pixels (rounded, see :data:`PIXEL_DECIMALS`); see :func:`pose_inputs_of`."""
+    from suctionkit.thumbnail import compute_thumbnails
 
     pixels = np.round(obs.intrinsics.project(grasps.points), PIXEL_DECIMALS)
     at = SuctionGrasps(grasps.points, grasps.approaches, "camera", pixels=pixels)
     thumbs = compute_thumbnails(obs.depth, at, crop_px=crop_px, out_px=out_px)
-    poses = np.round(compute_pose_features(at).astype(np.float64), POSE_DECIMALS)
-    return thumbs, poses.astype(np.float32)
+    return thumbs, pose_inputs_of(at, pose_inputs, centroid)
 
 
 def predict_qualities(model, thumbs: np.ndarray, poses: np.ndarray) -> np.ndarray:
@@ -247,7 +272,9 @@ class LearnedPlanner(Planner):
         model, _ = self.model()
         camera = obs.to_frame(grasps, "camera")
         spec = model.spec
-        thumbs, poses = network_inputs(obs, camera, spec.crop_px, spec.input_px)
+        thumbs, poses = network_inputs(
+            obs, camera, spec.crop_px, spec.input_px, spec.pose_inputs, context.centroid
+        )
         q = predict_qualities(model, thumbs, poses)
         return q, {}
 
@@ -337,7 +364,9 @@ class GQCNNPlanner(LearnedPlanner):
         grasps = grasps_at_pixels(obs, context, rows, cols)
         h, w = context.ok.shape
         for _ in range(int(self.num_iters)):
-            thumbs, poses = network_inputs(obs, grasps, spec.crop_px, spec.input_px)
+            thumbs, poses = network_inputs(
+                obs, grasps, spec.crop_px, spec.input_px, spec.pose_inputs, context.centroid
+            )
             q = predict_qualities(model, thumbs, poses)
             num_elite = max(1, int(np.ceil(self.gmm_refit_p * len(q))))
             elite = np.argsort(-q, kind="stable")[:num_elite]
@@ -522,7 +551,7 @@ class FCGQCNNPlanner(LearnedPlanner):
     def _score(self, obs, context: LearnedContext, grasps):
         import torch
 
-        from suctionkit.thumbnail import compute_image_axes, compute_pose_features
+        from suctionkit.thumbnail import compute_image_axes
 
         if context.is_empty or context.dense is None:
             return super()._score(obs, context, grasps)
@@ -543,10 +572,10 @@ class FCGQCNNPlanner(LearnedPlanner):
         _, _, h, w = d.features.shape
         oi = np.clip(np.rint((i - half) / d.cell), 0, h - 1).astype(np.int64)
         oj = np.clip(np.rint((j - half) / d.cell), 0, w - 1).astype(np.int64)
-        poses = np.round(compute_pose_features(at).astype(np.float64), POSE_DECIMALS)
+        poses = pose_inputs_of(at, fc.spec.pose_inputs, context.centroid)
         with torch.inference_mode():
             f = d.features[torch.from_numpy(k), :, torch.from_numpy(oi), torch.from_numpy(oj)]
-            q = fc.head(f, torch.from_numpy(poses.astype(np.float32))).double().numpy()
+            q = fc.head(f, torch.from_numpy(poses)).double().numpy()
         return q, {"rotation_bin": k.astype(np.float64)}
 
 

@@ -62,6 +62,10 @@ def test_tiny_end_to_end(tiny):
     # Depth (column 2) is the camera distance; the approach angle (column 4) is within the limit.
     assert 0.3 < poses[:, 2].min() and poses[:, 2].max() < 0.8
     assert 0.0 <= poses[:, 4].min() and poses[:, 4].max() <= np.deg2rad(30.0) + 1e-6
+    # Distance to the visible centroid: non-negative, within the small objects' extent.
+    distance = ds.load_field("centroid_distance_m")
+    assert distance.shape == (ds.num_datapoints,) and distance.dtype == np.float32
+    assert distance.min() >= 0 and distance.max() < 0.2 and np.median(distance) > 1e-3
     rwr = ds.load_field("robust_suction_wrench_resistance")
     seal = ds.load_field("seal").astype(bool)
     assert rwr.min() >= 0 and rwr.max() <= 1

@@ -85,17 +85,18 @@ def tiny_dataset(tmp_path_factory):
     return make_tiny_dataset(tmp_path_factory.mktemp("tiny") / "ds")
 
 
-def _batch(n=8, seed=0):
+def _batch(n=8, seed=0, num_pose_inputs=2):
     g = torch.Generator().manual_seed(seed)
     images = 0.6 + 0.01 * torch.rand((n, 1, 32, 32), generator=g)
-    poses = torch.stack([0.6 + 0.01 * torch.rand(n, generator=g), torch.rand(n, generator=g)], 1)
-    return images, poses
+    columns = [0.6 + 0.01 * torch.rand(n, generator=g), torch.rand(n, generator=g)]
+    columns += [0.05 * torch.rand(n, generator=g) for _ in range(num_pose_inputs - 2)]
+    return images, torch.stack(columns, 1)
 
 
 @pytest.mark.parametrize("name", sorted(ARCHITECTURES))
 def test_every_architecture_maps_a_batch_to_two_logits(name):
     model = GQCNN(name).eval()
-    images, poses = _batch()
+    images, poses = _batch(num_pose_inputs=model.spec.num_pose_inputs)
     logits = model(images, poses)
     assert logits.shape == (8, 2) and logits.dtype == torch.float32
     assert torch.equal(model(images[:, 0], poses), logits)  # (N, 32, 32) accepted too
@@ -397,3 +398,52 @@ def test_offset_free_network_ignores_a_constant_depth_offset_and_has_an_exact_de
         expected = model.predict(window, poses[:1])
         assert torch.allclose(fc.head(fc.dense_features(image)[:, :, 1, 2], poses[:1]), expected,
                               atol=1e-5)  # fmt: skip
+
+
+def test_centroid_distance_input_is_learned_and_required(tiny_dataset, tmp_path):
+    """``gqcnn-cpu-of-c`` reads the ``centroid_distance_m`` field as a third pose input: on a
+    task decided by that distance alone it learns what the default network cannot see; a
+    dataset without the field is refused by name; flips and noise leave the distance alone."""
+    from suctionkit.dataset import write_dataset
+
+    with pytest.raises(ConfigError, match="centroid_distance_m"):
+        train(tiny_dataset, tmp_path / "refused", TrainConfig(architecture="gqcnn-cpu-of-c"))
+
+    rng = np.random.default_rng(3)
+    n = 600
+    distance = rng.uniform(0.0, 0.05, n).astype(np.float32)
+    near = distance < 0.02
+    poses = np.zeros((n, 7), np.float32)
+    poses[:, 2] = rng.uniform(0.5, 0.7, n)
+    poses[:, 4] = rng.uniform(0, 0.5, n)
+    images = (poses[:, 2, None, None] + rng.normal(0, 1e-3, (n, 32, 32))).astype(np.float32)
+    img = (np.arange(n) // 5).astype(np.int32)
+    val = np.isin(img, rng.choice(np.unique(img), len(np.unique(img)) // 5, replace=False))
+    arrays = {
+        "depth_ims_tf_table": images[..., None],
+        "hand_poses": poses,
+        "robust_suction_wrench_resistance": np.where(near, 0.6, 0.05).astype(np.float32),
+        "seal": np.ones(n, np.uint8),
+        "obj_labels": img,
+        "pose_labels": img,
+        "image_labels": img,
+        "centroid_distance_m": distance,
+    }
+    root = tmp_path / "ds"
+    split = (np.flatnonzero(~val), np.flatnonzero(val))
+    write_dataset(root, arrays, {"label_threshold": 0.2}, datapoints_per_file=200,
+                  splits={"image_wise": split, "object_wise": split})
+    config = TrainConfig(epochs=15, seed=0, num_threads=1, split="image_wise", noise=False,
+                         architecture="gqcnn-cpu-of-c")
+    card = train(root, tmp_path / "run", config)
+    assert card["input"]["pose_inputs"] == [
+        "gripper_depth_m", "approach_angle_rad", "centroid_distance_m"]
+    assert card["metrics"]["val_ap"]["image_wise"] > 0.9
+    blind = train(root, tmp_path / "blind", config.replace(architecture="gqcnn-cpu-of"))
+    assert blind["metrics"]["val_ap"]["image_wise"] < 0.8
+
+    images_t, poses_t = _batch(64, seed=2, num_pose_inputs=3)
+    g = torch.Generator().manual_seed(0)
+    flipped, noisy = symmetrize(images_t, poses_t, g)[1], add_depth_noise(images_t, poses_t, g)[1]
+    for out_poses in (flipped, noisy):
+        assert torch.equal(out_poses[:, 2], poses_t[:, 2])

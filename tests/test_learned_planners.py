@@ -53,6 +53,51 @@ def test_learned_planners_pass_check_planner(cls, random_weights, obs):
     assert check_planner(cls(weights=random_weights), bare).frame == "camera"
 
 
+@pytest.fixture(scope="module")
+def centroid_weights(tmp_path_factory):
+    """A randomly initialised network with the centroid-distance pose input."""
+    from suctionkit.learn import GQCNN, save_model
+
+    torch.manual_seed(1)
+    model = GQCNN("gqcnn-cpu-of-c")
+    model.set_normalization(0.5, 0.02, [0.5, 0.0, 0.03], [0.05, 0.3, 0.02])
+    path = tmp_path_factory.mktemp("weights") / "centroid"
+    save_model(path, model)
+    return str(path)
+
+
+@pytest.mark.parametrize("cls", [GQCNNPlanner, FCGQCNNPlanner])
+def test_centroid_distance_input_is_the_distance_to_the_visible_centroid(
+    cls, centroid_weights, obs
+):
+    """With ``gqcnn-cpu-of-c`` the pose stream gets a third input; the planners feed it the
+    grasp's distance to the mean of the object's deprojected pixels, and the qualities are the
+    network's on exactly those inputs."""
+    from planners.pointcloud import compute_object_cloud
+
+    planner = cls(weights=centroid_weights)
+    plan = check_planner(planner, obs)
+    model, card = load_planner_model(centroid_weights)
+    assert card["input"]["pose_inputs"][-1] == "centroid_distance_m"
+    camera = obs.to_frame(plan.candidates, "camera")
+    centroid = compute_object_cloud(obs).centroid
+    from suctionkit.thumbnail import compute_pose_features
+
+    distance = np.linalg.norm(camera.points - centroid, axis=1)
+    poses = np.concatenate([compute_pose_features(camera), distance[:, None]], axis=1)
+    exact = GQCNNPlanner(weights=centroid_weights)
+    thumbs = exact.thumbnails(obs, plan.candidates)
+    q = model.predict(torch.from_numpy(thumbs).unsqueeze(1),
+                      torch.from_numpy(poses.astype(np.float32))).double().numpy()
+    tol = 1e-5 if cls is GQCNNPlanner else 0.2  # the dense form's windows are approximate
+    assert np.allclose(q, plan.candidates.qualities, atol=tol)
+    # The distance matters: a network fed another centroid scores differently.
+    shifted = np.concatenate([compute_pose_features(camera), distance[:, None] + 0.05], axis=1)
+    q2 = model.predict(torch.from_numpy(thumbs).unsqueeze(1),
+                       torch.from_numpy(shifted.astype(np.float32))).double().numpy()
+    assert not np.allclose(q, q2, atol=1e-4)
+
+
 def test_cem_keeps_the_authors_settings_and_is_deterministic(random_weights, obs):
     p = GQCNNPlanner(weights=random_weights)
     params = p.get_params()

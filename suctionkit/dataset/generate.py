@@ -71,8 +71,11 @@ FIELDS = (
     "pose_labels",
     "image_labels",
     "grasp_labels",
+    "centroid_distance_m",
 )
-"""Fields of every datapoint, in the order they are written."""
+"""Fields of every datapoint, in the order they are written. ``centroid_distance_m`` (ours, not
+the authors'): the distance from the grasp point to the centroid of the object's visible points
+in the same image (camera frame, from the image's depth), an optional GQ-CNN pose input."""
 FIELD_DTYPES = {
     "depth_ims_tf_table": np.float32,
     "hand_poses": np.float32,
@@ -82,6 +85,7 @@ FIELD_DTYPES = {
     "pose_labels": np.int32,
     "image_labels": np.int32,
     "grasp_labels": np.int32,
+    "centroid_distance_m": np.float32,
 }
 LABEL_THRESHOLD = 0.2
 """Default binary label: seal and robust wrench resistance > 0.2.
@@ -380,6 +384,15 @@ def project_along_approach(obj, grasps):
     return SuctionGrasps(points, grasps.approaches, grasps.frame, pixels=grasps.pixels)
 
 
+def compute_visible_centroid(image) -> np.ndarray:
+    """(3,) camera-frame centroid of the object's visible points: its mask's pixels with valid
+    depth, deprojected (the planners' ``compute_object_cloud`` centroid)."""
+    mask = image.valid_mask if image.mask is None else image.mask & image.valid_mask
+    rows, cols = np.nonzero(mask)
+    pixels = np.stack([cols, rows], axis=1).astype(np.float64)
+    return image.intrinsics.deproject(pixels, image.depth_m[rows, cols]).mean(axis=0)
+
+
 def compute_image_grasps(obj, image, T_world_object, T_camera_object, config: DatasetConfig, rng):
     """``grasp_source="image"``: one image's grasps, drawn as the image planners draw them, and
     their labels on the true mesh in the image's true pose.
@@ -494,6 +507,7 @@ def compute_task(obj, task: Task, config: DatasetConfig) -> tuple[dict[str, np.n
             image, seen, crop_px=config.crop_px, out_px=config.out_px, intrinsics=intrinsics
         )
         axes = compute_image_axes(seen, intrinsics.fx, intrinsics.fy)
+        centroid = compute_visible_centroid(image)
         approach_angle = np.arccos(np.clip(seen.approaches[:, 2], -1.0, 1.0))
         poses = np.stack(
             [
@@ -518,6 +532,7 @@ def compute_task(obj, task: Task, config: DatasetConfig) -> tuple[dict[str, np.n
                 "pose_labels": np.full(n, task.index, np.int32),
                 "image_labels": np.full(n, task.index * config.images_per_pose + k, np.int32),
                 "grasp_labels": keep.astype(np.int32),
+                "centroid_distance_m": np.linalg.norm(seen.points - centroid, axis=1),
             }
         )
     if parts:

@@ -33,8 +33,8 @@ def symmetrize(
     Parameters
     ----------
     images : (N, 1, H, W) float32
-    poses : (N, 2) float32
-        Gripper depth and signed approach angle.
+    poses : (N, K) float32
+        Gripper depth, signed approach angle, then any further pose inputs (kept as they are).
     generator : torch.Generator
 
     Returns
@@ -49,7 +49,8 @@ def symmetrize(
     out = torch.where(up_down.view(-1, 1, 1, 1), images.flip(2), images)
     out = torch.where(left_right.view(-1, 1, 1, 1), out.flip(3), out)
     sign = torch.where(up_down, -1.0, 1.0).to(poses.dtype)
-    poses = torch.stack([poses[:, 0], poses[:, 1] * sign], dim=1)
+    poses = poses.clone()
+    poses[:, 1] = poses[:, 1] * sign  # further inputs (a distance) are unchanged by flips
     return out, poses
 
 
@@ -65,7 +66,8 @@ def add_depth_noise(
     ----------
     images : (N, 1, H, W) float32
         Depth in metres, 0 where missing.
-    poses : (N, 2) float32
+    poses : (N, K) float32
+        Gripper depth first (noised with the image); the other columns are kept.
     generator : torch.Generator
     noise : DepthNoise, optional
         Defaults to the paper's.
@@ -99,4 +101,6 @@ def add_depth_noise(
         ch, cw = h // 2, w // 2
         depth = depth + field[:, 0, ch - 1 : ch + 1, cw - 1 : cw + 1].mean(dim=(1, 2))
     out = torch.where(valid, out, torch.zeros((), dtype=images.dtype))
-    return out, torch.stack([depth, poses[:, 1]], dim=1)
+    poses = poses.clone()
+    poses[:, 0] = depth
+    return out, poses

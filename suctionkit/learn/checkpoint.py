@@ -39,7 +39,6 @@ log = logging.getLogger(__name__)
 
 FORMAT = "suctionkit-gqcnn"
 FORMAT_VERSION = 1
-POSE_INPUTS = ("gripper_depth_m", "approach_angle_rad")
 
 
 class ModelCardError(ConfigError):
@@ -76,7 +75,7 @@ def create_card(model: GQCNN, **sections) -> dict:
             "crop_px": spec.crop_px,
             "channels": 1,
             "image": "depth thumbnail in metres, approach projection down the middle column",
-            "pose_inputs": list(POSE_INPUTS),
+            "pose_inputs": list(spec.pose_inputs),
         },
         "normalization": {
             "image_mean": float(model.image_mean),

@@ -27,9 +27,14 @@ log = logging.getLogger(__name__)
 
 DEPTH_MODES = ("pose_stream", "subtract", "offset_free")
 
-NUM_POSE_INPUTS = 2
-"""Gripper depth (m) and approach angle (rad): the authors' suction pose input (hand_poses
-columns 2 and 4)."""
+POSE_INPUTS = ("gripper_depth_m", "approach_angle_rad")
+"""The authors' suction pose input: gripper depth (m) and approach angle (rad), ``hand_poses``
+columns 2 and 4. Always the first two inputs of the pose stream."""
+EXTRA_POSE_INPUTS = ("centroid_distance_m",)
+"""Pose inputs an architecture may add after :data:`POSE_INPUTS` (beyond the paper):
+``centroid_distance_m``, the distance from the grasp point to the centroid of the object's
+visible points (both from the same depth image, camera frame; the dataset field of that name)."""
+NUM_POSE_INPUTS = len(POSE_INPUTS)
 
 
 @dataclass(frozen=True)
@@ -76,6 +81,9 @@ class ArchitectureSpec:
         Thumbnail side in pixels.
     crop_px : int
         Side of the image crop the thumbnail was resampled from.
+    pose_inputs : tuple of str
+        The pose stream's inputs: :data:`POSE_INPUTS`, optionally followed by names from
+        :data:`EXTRA_POSE_INPUTS`.
     depth_mode : {"pose_stream", "subtract", "offset_free"}
         ``"pose_stream"`` (the paper's): the image is normalised by global statistics and the
         gripper depth enters only through the pose stream. ``"subtract"``: the gripper depth is
@@ -94,17 +102,26 @@ class ArchitectureSpec:
     input_px: int = 32
     crop_px: int = 96
     depth_mode: str = "pose_stream"
+    pose_inputs: tuple[str, ...] = POSE_INPUTS
 
     def to_dict(self) -> dict:
         d = asdict(self)
         d["convs"] = [asdict(c) for c in self.convs]
+        d["pose_inputs"] = list(self.pose_inputs)
+        if self.pose_inputs == POSE_INPUTS:
+            del d["pose_inputs"]  # the cards written before extra inputs existed
         return d
 
     @classmethod
     def from_dict(cls, d: dict) -> ArchitectureSpec:
         d = dict(d)
         d["convs"] = tuple(ConvSpec(**c) for c in d["convs"])
+        d["pose_inputs"] = tuple(d.get("pose_inputs", POSE_INPUTS))
         return cls(**d)
+
+    @property
+    def num_pose_inputs(self) -> int:
+        return len(self.pose_inputs)
 
     @property
     def stride(self) -> int:
@@ -143,7 +160,7 @@ def _paper(name: str, norm: str) -> ArchitectureSpec:
 
 
 def _cpu(
-    name: str, widths=(16, 32, 32), image_fc=128, depth_mode="pose_stream"
+    name: str, widths=(16, 32, 32), image_fc=128, depth_mode="pose_stream", pose_inputs=POSE_INPUTS
 ) -> ArchitectureSpec:
     a, b, c = widths
     return ArchitectureSpec(
@@ -154,6 +171,7 @@ def _cpu(
         pose_fc=16,
         merge_fc=128,
         depth_mode=depth_mode,
+        pose_inputs=tuple(pose_inputs),
     )
 
 
@@ -181,6 +199,12 @@ ARCHITECTURES: dict[str, ArchitectureSpec] = {
         _cpu("gqcnn-cpu-sub", depth_mode="subtract"),
         _cpu("gqcnn-cpu-of", depth_mode="offset_free"),
         _cpu("gqcnn-cpu-wide", widths=(32, 64, 64), image_fc=256),
+        # Beyond the paper: the default with the grasp's distance to the visible centroid.
+        _cpu(
+            "gqcnn-cpu-of-c",
+            depth_mode="offset_free",
+            pose_inputs=POSE_INPUTS + ("centroid_distance_m",),
+        ),
     )
 }
 """Built-in architectures by name. ``fully_convolutional(model)`` gives the dense form of any
@@ -244,6 +268,15 @@ class GQCNN(nn.Module):
             raise ConfigError(f"architecture {s.name!r}: padding {s.padding!r} is not same|valid")
         if s.depth_mode not in DEPTH_MODES:
             raise ConfigError(f"architecture {s.name!r}: depth_mode {s.depth_mode!r} is unknown")
+        extra = tuple(s.pose_inputs[len(POSE_INPUTS) :])
+        if tuple(s.pose_inputs[: len(POSE_INPUTS)]) != POSE_INPUTS or not set(extra) <= set(
+            EXTRA_POSE_INPUTS
+        ):
+            raise ConfigError(
+                f"architecture {s.name!r}: pose_inputs {list(s.pose_inputs)} must be "
+                f"{list(POSE_INPUTS)} followed by any of {list(EXTRA_POSE_INPUTS)}"
+            )
+        k = s.num_pose_inputs
         layers: list[nn.Module] = []
         channels = 1
         for c in s.convs:
@@ -273,16 +306,16 @@ class GQCNN(nn.Module):
         self.convs = nn.Sequential(*layers)
         side = s.feature_size()
         self.image_fc = nn.Linear(channels * side * side, s.image_fc)
-        self.pose_fc = nn.Linear(NUM_POSE_INPUTS, s.pose_fc)
+        self.pose_fc = nn.Linear(k, s.pose_fc)
         self.merge_fc = nn.Linear(s.image_fc + s.pose_fc, s.merge_fc)
         self.out = nn.Linear(s.merge_fc, 2)
         self.register_buffer("image_mean", torch.zeros(()))
         self.register_buffer("image_std", torch.ones(()))
-        self.register_buffer("pose_mean", torch.zeros(NUM_POSE_INPUTS))
-        self.register_buffer("pose_std", torch.ones(NUM_POSE_INPUTS))
+        self.register_buffer("pose_mean", torch.zeros(k))
+        self.register_buffer("pose_std", torch.ones(k))
 
     def set_normalization(self, image_mean, image_std, pose_mean, pose_std) -> None:
-        """Set the input statistics (image: scalars; pose: (2,))."""
+        """Set the input statistics (image: scalars; pose: (num_pose_inputs,))."""
         with torch.no_grad():
             self.image_mean.fill_(float(image_mean))
             self.image_std.fill_(float(image_std))
@@ -300,20 +333,22 @@ class GQCNN(nn.Module):
         return F.relu(self.image_fc(self.convs(x).flatten(1)))
 
     def head(self, image_features: torch.Tensor, poses: torch.Tensor) -> torch.Tensor:
-        """Image features and raw poses (N, 2) to logits (N, 2)."""
+        """Image features and raw poses (N, num_pose_inputs) to logits (N, 2)."""
         p = F.relu(self.pose_fc((poses - self.pose_mean) / self.pose_std))
         h = F.relu(self.merge_fc(torch.cat([image_features, p], dim=1)))
         return self.out(h)
 
     def forward(self, images: torch.Tensor, poses: torch.Tensor) -> torch.Tensor:
-        """Logits (N, 2) of raw thumbnails (N, 32, 32) or (N, 1, 32, 32) and poses (N, 2)."""
+        """Logits (N, 2) of raw thumbnails (N, 32, 32) or (N, 1, 32, 32) and poses
+        (N, num_pose_inputs)."""
         if images.dim() == 3:
             images = images.unsqueeze(1)
-        px = self.spec.input_px
-        if images.shape[1:] != (1, px, px) or poses.dim() != 2 or poses.shape[1] != 2:
+        px, k = self.spec.input_px, self.spec.num_pose_inputs
+        if images.shape[1:] != (1, px, px) or poses.dim() != 2 or poses.shape[1] != k:
             raise ValueError(
-                f"GQCNN({self.spec.name}) takes thumbnails (N, 1, {px}, {px}) and poses (N, 2), "
-                f"got {tuple(images.shape)} and {tuple(poses.shape)}"
+                f"GQCNN({self.spec.name}) takes thumbnails (N, 1, {px}, {px}) and poses (N, {k}) "
+                f"({', '.join(self.spec.pose_inputs)}), got {tuple(images.shape)} and "
+                f"{tuple(poses.shape)}"
             )
         x = self.normalize_images(images, poses)
         return self.head(self.image_features(x), poses)
@@ -414,7 +449,8 @@ class FullyConvolutionalGQCNN(nn.Module):
         return F.relu(self.image_conv(m.convs(x)))
 
     def head(self, image_features: torch.Tensor, poses: torch.Tensor) -> torch.Tensor:
-        """Success probabilities (N,) of gathered features (N, image_fc) and raw poses (N, 2)."""
+        """Success probabilities (N,) of gathered features (N, image_fc) and raw poses
+        (N, num_pose_inputs)."""
         return torch.softmax(self.model.head(image_features, poses), dim=1)[:, 1]
 
 
@@ -435,6 +471,6 @@ def count_macs(spec: ArchitectureSpec) -> int:
         macs += out * out * c.kernel * c.kernel * channels * c.filters
         size, channels = out // c.pool, c.filters
     macs += size * size * channels * spec.image_fc
-    macs += NUM_POSE_INPUTS * spec.pose_fc
+    macs += spec.num_pose_inputs * spec.pose_fc
     macs += (spec.image_fc + spec.pose_fc) * spec.merge_fc + spec.merge_fc * 2
     return macs

@@ -51,7 +51,8 @@ QUALITY_FIELD = "robust_suction_wrench_resistance"
 SEAL_FIELD = "seal"
 POSE_COLUMNS = (2, 4)
 """``hand_poses`` columns of the suction pose input: gripper depth and approach angle (the
-authors' ``read_pose_data`` for ``GripperMode.SUCTION``)."""
+authors' ``read_pose_data`` for ``GripperMode.SUCTION``). An architecture's further pose inputs
+(``ArchitectureSpec.pose_inputs`` after these two) are dataset fields of the same name."""
 DEFAULT_THRESHOLD = 0.2
 """Label threshold when the dataset's ``config.json`` has no ``label_threshold`` (the authors'
 GQCNN-3.0 configuration)."""
@@ -154,9 +155,24 @@ def compute_labels(quality: np.ndarray, seal: np.ndarray | None, threshold: floa
     return label.astype(np.int64)
 
 
-def _label_fields(ds) -> list[str]:
-    fields = [IMAGE_FIELD, POSE_FIELD, QUALITY_FIELD]
+def _extra_pose_fields(spec) -> list[str]:
+    return list(spec.pose_inputs[len(POSE_COLUMNS) :])
+
+
+def _label_fields(ds, spec) -> list[str]:
+    fields = [IMAGE_FIELD, POSE_FIELD, QUALITY_FIELD] + _extra_pose_fields(spec)
     return fields + [SEAL_FIELD] if SEAL_FIELD in ds.fields else fields
+
+
+def check_pose_fields(ds, spec) -> None:
+    """Refuse a dataset that lacks a field the architecture's pose stream reads."""
+    missing = [f for f in _extra_pose_fields(spec) if f not in ds.fields]
+    if missing:
+        raise ConfigError(
+            f"architecture {spec.name!r} reads the pose input(s) {missing}, which the dataset "
+            f"{ds.root} does not have (regenerate it with this version of suctionkit, or choose "
+            "an architecture without them)"
+        )
 
 
 def select_indices(ds, split: str) -> tuple[np.ndarray, dict[str, np.ndarray]]:
@@ -173,19 +189,21 @@ def select_indices(ds, split: str) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     return np.sort(train), {split: np.sort(val)}
 
 
-def _batch_tensors(batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
+def _batch_tensors(batch: dict, spec) -> tuple[torch.Tensor, torch.Tensor]:
     images = torch.from_numpy(np.ascontiguousarray(batch[IMAGE_FIELD], dtype=np.float32))
     if images.dim() == 4:  # (N, H, W, 1) -> (N, 1, H, W)
         images = images.permute(0, 3, 1, 2).contiguous()
     else:
         images = images.unsqueeze(1)
-    poses = batch[POSE_FIELD]
-    poses = torch.from_numpy(np.ascontiguousarray(poses[:, list(POSE_COLUMNS)], dtype=np.float32))
+    columns = [batch[POSE_FIELD][:, list(POSE_COLUMNS)]]
+    columns += [np.reshape(batch[f], (-1, 1)) for f in _extra_pose_fields(spec)]
+    poses = np.concatenate(columns, axis=1) if len(columns) > 1 else columns[0]
+    poses = torch.from_numpy(np.ascontiguousarray(poses, dtype=np.float32))
     return images, poses
 
 
 def compute_normalization(ds, indices: np.ndarray, spec, symmetric: bool, seed: int) -> dict:
-    """Image mean/std (scalars) and pose mean/std (2,) over up to :data:`STATS_FILES` files.
+    """Image mean/std (scalars) and pose mean/std (K,) over up to :data:`STATS_FILES` files.
 
     With ``symmetric`` (training with flips) the angle's mean is 0 and its scale the RMS, since
     flips make the angle's distribution symmetric. Missing pixels (0) are excluded.
@@ -200,8 +218,9 @@ def compute_normalization(ds, indices: np.ndarray, spec, symmetric: bool, seed: 
     sums = np.zeros(2)
     count = 0
     pose_rows = []
-    for batch in ds.iter_batches(indices[keep], [IMAGE_FIELD, POSE_FIELD], batch_size=4096):
-        images, poses = _batch_tensors(batch)
+    fields = [IMAGE_FIELD, POSE_FIELD] + _extra_pose_fields(spec)
+    for batch in ds.iter_batches(indices[keep], fields, batch_size=4096):
+        images, poses = _batch_tensors(batch, spec)
         valid = images > 0
         if spec.depth_mode == "subtract":
             images = images - poses[:, 0].view(-1, 1, 1, 1)
@@ -239,10 +258,10 @@ def evaluate(
 
     model.eval()
     probs, labels, losses = [], [], []
-    fields = _label_fields(ds)
+    fields = _label_fields(ds, model.spec)
     with torch.inference_mode():
         for batch in ds.iter_batches(indices, fields, batch_size=batch_size):
-            images, poses = _batch_tensors(batch)
+            images, poses = _batch_tensors(batch, model.spec)
             y = torch.from_numpy(
                 compute_labels(batch[QUALITY_FIELD], batch.get(SEAL_FIELD), threshold)
             )
@@ -431,6 +450,7 @@ def train(
     if len(train_idx) == 0:
         raise ConfigError(f"dataset {dataset}: split {config.split!r} has no training datapoints")
     spec = get_architecture(config.architecture)
+    check_pose_fields(ds, spec)
     torch.manual_seed(config.seed)
     model = GQCNN(spec)
     norm = compute_normalization(ds, train_idx, spec, config.symmetrize, config.seed)
@@ -455,7 +475,7 @@ def train(
             start_epoch, step, history = info["epoch"], info["step"], info["history"]
             log.info("resuming %s after epoch %d", out, start_epoch)
     steps_per_epoch = math.ceil(len(train_idx) / config.batch_size)
-    fields = _label_fields(ds)
+    fields = _label_fields(ds, model.spec)
     results: dict[str, EvalResult] = {}
     for epoch in range(start_epoch, config.epochs):
         model.train()
@@ -478,7 +498,7 @@ def train(
             unit="batch",
         )
         for batch in bar:
-            images, poses = _batch_tensors(batch)
+            images, poses = _batch_tensors(batch, model.spec)
             y = torch.from_numpy(
                 compute_labels(batch[QUALITY_FIELD], batch.get(SEAL_FIELD), threshold)
             )
