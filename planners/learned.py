@@ -1,7 +1,7 @@
 """Learned planners: a GQ-CNN (paper Sec. VI) with the cross-entropy method, and its dense,
 fully convolutional form (Dex-Net 4.0 FC-GQ-CNN style).
 
-``gqcnn`` / ``gqcnn_adv`` / ``gqcnn_image``
+``gqcnn`` / ``gqcnn_adv`` / ``gqcnn_image`` / ``gqcnn_centroid``
     The cross-entropy method with the authors' replication settings: 250 seed grasps drawn
     uniformly over qualifying object pixels (approach = inward image normal, within
     ``max_approach_angle_deg`` of the optical axis), then 3 iterations of: keep the top 25 % by
@@ -409,6 +409,20 @@ class GQCNNImagePlanner(GQCNNPlanner):
     """
 
     default_weights = "gqcnn-dn3-image"
+
+
+class GQCNNCentroidPlanner(GQCNNPlanner):
+    """Learned: GQ-CNN on image-drawn grasps with the distance to the object's centroid as a
+    third pose input, with the cross-entropy method.
+
+    The same policy and parameters as ``gqcnn`` (:class:`GQCNNPlanner`); ``weights=None`` is the
+    shipped ``gqcnn-dn3-centroid`` model: architecture ``gqcnn-cpu-of-c`` trained on the
+    ``dexnet3-image`` preset. A 96 px crop shows a patch of the object, not where its mass is;
+    the distance from the grasp to the centroid of the object's visible points (the cue that
+    planarity-centroid ranks by) tells the network.
+    """
+
+    default_weights = "gqcnn-dn3-centroid"
 
 
 class GQCNNAdvPlanner(GQCNNPlanner):

@@ -154,6 +154,14 @@ BUILTIN_SPECS = (
         "builtin",
     ),
     PlannerSpec(
+        "gqcnn_centroid",
+        "planners.learned:GQCNNCentroidPlanner",
+        "learned: GQ-CNN on image-drawn grasps with the distance to the object's centroid as a "
+        "pose input, cross-entropy method",
+        False,
+        "builtin",
+    ),
+    PlannerSpec(
         "fc_gqcnn",
         "planners.learned:FCGQCNNPlanner",
         "learned: fully convolutional GQ-CNN (Dex-Net 3.0 weights) scoring every window at once",

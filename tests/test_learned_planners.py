@@ -211,7 +211,9 @@ def test_inspector_shows_the_thumbnail_the_network_saw(random_weights):
         planners.unregister("gqcnn_random_test")
 
 
-@pytest.mark.parametrize("name", ["gqcnn-dn3", "gqcnn-adv", "gqcnn-dn3-image"])
+@pytest.mark.parametrize(
+    "name", ["gqcnn-dn3", "gqcnn-adv", "gqcnn-dn3-image", "gqcnn-dn3-centroid"]
+)
 def test_shipped_models_load_and_their_cards_are_consistent(name):
     from suctionkit.learn import DEFAULT_ARCHITECTURE, load_model, shipped_model_path
     from suctionkit.learn.checkpoint import checkpoint_paths
@@ -220,11 +222,16 @@ def test_shipped_models_load_and_their_cards_are_consistent(name):
     weights, card_path = checkpoint_paths(path)
     assert weights.stat().st_size < 4e6  # a few MB at most
     model, card = load_model(path)  # checks spec, input size, checksum
-    assert card["architecture"] == DEFAULT_ARCHITECTURE
+    assert card["architecture"] == (
+        "gqcnn-cpu-of-c" if name == "gqcnn-dn3-centroid" else DEFAULT_ARCHITECTURE
+    )
     training = card["training"]
     assert training["command"].startswith("suctionkit train --dataset")
     assert training["preset"] == {
-        "gqcnn-dn3": "dexnet3", "gqcnn-adv": "dexnet3-adv", "gqcnn-dn3-image": "dexnet3-image"
+        "gqcnn-dn3": "dexnet3",
+        "gqcnn-adv": "dexnet3-adv",
+        "gqcnn-dn3-image": "dexnet3-image",
+        "gqcnn-dn3-centroid": "dexnet3-image",
     }[name]
     assert training["dataset_card"].startswith("# Dex-Net 3.0 suction dataset")
     assert isinstance(training["seed"], int)

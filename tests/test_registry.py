@@ -27,6 +27,7 @@ BUILTINS = {
     "gqcnn",
     "gqcnn_adv",
     "gqcnn_image",
+    "gqcnn_centroid",
     "fc_gqcnn",
 }
 
