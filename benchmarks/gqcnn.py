@@ -67,10 +67,12 @@ def measure_architecture(name: str, threads: int) -> dict:
     torch.set_num_threads(threads)
     torch.manual_seed(0)
     model = GQCNN(name)
-    model.set_normalization(0.6, 0.02, [0.6, 0.0], [0.05, 0.3])
+    extra = model.spec.num_pose_inputs - 2  # e.g. centroid_distance_m
+    model.set_normalization(0.6, 0.02, [0.6, 0.0] + [0.03] * extra, [0.05, 0.3] + [0.02] * extra)
     fused = fuse_for_inference(model)
     x = 0.6 + 0.01 * torch.rand(INFER_BATCH, 1, 32, 32)
-    p = torch.stack([0.6 + 0.01 * torch.rand(INFER_BATCH), 0.3 * torch.rand(INFER_BATCH)], 1)
+    columns = [0.6 + 0.01 * torch.rand(INFER_BATCH), 0.3 * torch.rand(INFER_BATCH)]
+    p = torch.stack(columns + [0.05 * torch.rand(INFER_BATCH) for _ in range(extra)], 1)
 
     def infer():
         with torch.inference_mode():
