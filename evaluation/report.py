@@ -440,13 +440,14 @@ def _plot_curves(block: dict, kind: str, title: str, path: Path) -> None:
             if m is None:
                 continue
             trials = max(trials, m["trials"])
-            style = {"color": colours(i % 10), "lw": 1.5}
+            # Past ten planners the colours repeat: the next ten are dashed.
+            style = {"color": colours(i % 10), "lw": 1.5, "ls": ("-", "--", ":")[i // 10 % 3]}
             if kind == "success_attempt":
                 curve = m["success_attempt"]
                 x = np.array(curve["attempt_rate"], float)
                 y = np.array([np.nan if v is None else v for v in curve["success_rate"]], float)
                 keep = np.isfinite(y)
-                (line,) = ax.plot(x[keep], y[keep], "o-", ms=2.5, **style)
+                (line,) = ax.plot(x[keep], y[keep], marker="o", ms=2.5, **style)
             else:
                 curve = m["precision_recall"]
                 (line,) = ax.step(curve["recall"], curve["precision"], where="post", **style)
