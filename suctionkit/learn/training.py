@@ -359,11 +359,17 @@ def _plot(out: Path, history: list[dict], results: dict[str, EvalResult]) -> Non
 
     epochs = [h["epoch"] for h in history]
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-    axes[0].plot(epochs, [h["train_loss"] for h in history], "o-", label="train")
+    colour = {"train": "C0", "image_wise": "C1", "object_wise": "C2"}  # the same in both panels
+    axes[0].plot(epochs, [h["train_loss"] for h in history], "o--", color=colour["train"],
+                 label="train")
     for name in results:
-        axes[0].plot(epochs, [h[f"{name}_val_loss"] for h in history], "o-", label=f"val {name}")
-        axes[1].plot(epochs, [h[f"{name}_val_accuracy"] for h in history], "o-", label=name)
-    axes[1].plot(epochs, [h["train_accuracy"] for h in history], "o--", label="train")
+        c = colour.get(name)
+        axes[0].plot(epochs, [h[f"{name}_val_loss"] for h in history], "o-", color=c,
+                     label=f"val {name}")
+        axes[1].plot(epochs, [h[f"{name}_val_accuracy"] for h in history], "o-", color=c,
+                     label=f"val {name}")
+    axes[1].plot(epochs, [h["train_accuracy"] for h in history], "o--", color=colour["train"],
+                 label="train")
     axes[0].set(xlabel="epoch", ylabel="cross-entropy", title="loss")
     axes[1].set(xlabel="epoch", ylabel="accuracy", title="accuracy")
     for ax in axes:
