@@ -81,17 +81,20 @@ class Preset:
     sources: tuple[ObjectSource, ...] = field(default_factory=tuple)
 
 
+DEXNET3_SOURCES = (
+    ObjectSource("generated", "train", seed=1, count=300),
+    ObjectSource("random_urdfs", "train", start=0, stop=400),
+    ObjectSource("generated", "val", seed=2, count=75),
+    ObjectSource("random_urdfs", "val", start=800, stop=900),
+)
+"""The objects of ``dexnet3`` and ``dexnet3-image``."""
+
 PRESETS = {
     "dexnet3": Preset(
         "dexnet3",
         "Dex-Net 3.0-style: generated objects of all three classes and pybullet random_urdfs",
         DatasetConfig(grasps_per_object=250, stable_poses=3, images_per_pose=5, seed=0),
-        (
-            ObjectSource("generated", "train", seed=1, count=300),
-            ObjectSource("random_urdfs", "train", start=0, stop=400),
-            ObjectSource("generated", "val", seed=2, count=75),
-            ObjectSource("random_urdfs", "val", start=800, stop=900),
-        ),
+        DEXNET3_SOURCES,
     ),
     "dexnet3-image": Preset(
         "dexnet3-image",
@@ -104,12 +107,7 @@ PRESETS = {
             noise="carmine",
             seed=0,
         ),
-        (
-            ObjectSource("generated", "train", seed=1, count=300),
-            ObjectSource("random_urdfs", "train", start=0, stop=400),
-            ObjectSource("generated", "val", seed=2, count=75),
-            ObjectSource("random_urdfs", "val", start=800, stop=900),
-        ),
+        DEXNET3_SOURCES,
     ),
     "dexnet3-adv": Preset(
         "dexnet3-adv",
