@@ -140,33 +140,16 @@ class LearnedContext:
 def compute_candidate_field(obs: Observation, max_approach_angle_deg: float, margin_px: int):
     """Object mask, normals and qualifying pixels in a window around the object."""
     from planners.pointcloud import compute_object_cloud
-    from suctionkit.candidates import NORMAL_SMOOTHING_PX, compute_candidate_mask
-    from suctionkit.image import compute_normals_from_depth
+    from suctionkit.candidates import compute_candidate_window
 
     cloud = compute_object_cloud(obs)
     mask = cloud.mask
     if not mask.any():
         return LearnedContext(mask, None, None, None, centroid=cloud.centroid)
-    depth = obs.depth
-    H, W = mask.shape
-    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
-    pad = int(np.ceil(3 * NORMAL_SMOOTHING_PX)) + 2
-    v0, v1 = max(rows[0] - pad, 0), min(rows[-1] + 1 + pad, H)
-    u0, u1 = max(cols[0] - pad, 0), min(cols[-1] + 1 + pad, W)
-    window = depth.crop(v0, v1, u0, u1)
-    normals = compute_normals_from_depth(
-        window, smoothing_px=NORMAL_SMOOTHING_PX, smoothing_mask=mask[v0:v1, u0:u1]
+    window, normals, ok = compute_candidate_window(
+        obs.depth, mask, max_approach_angle_deg, margin_px
     )
-    ok = compute_candidate_mask(
-        window,
-        normals,
-        mask[v0:v1, u0:u1],
-        max_approach_angle_deg,
-        int(margin_px),
-        offset_px=(u0, v0),
-        full_shape=(H, W),
-    )
-    return LearnedContext(mask, (v0, v1, u0, u1), normals, ok, centroid=cloud.centroid)
+    return LearnedContext(mask, window, normals, ok, centroid=cloud.centroid)
 
 
 def grasps_at_pixels(obs: Observation, ctx: LearnedContext, rows, cols) -> SuctionGrasps:

@@ -60,6 +60,50 @@ def compute_candidate_mask(
     return ok
 
 
+def compute_candidate_window(
+    depth: DepthImage,
+    mask: np.ndarray,
+    max_approach_angle_deg: float = MAX_APPROACH_ANGLE_DEG,
+    margin_px: int = MARGIN_PX,
+    normals: np.ndarray | None = None,
+    normal_smoothing_px: float = NORMAL_SMOOTHING_PX,
+):
+    """The window around a non-empty object mask where candidates are drawn.
+
+    Returns
+    -------
+    bounds : (v0, v1, u0, u1)
+        The mask's bounding box, padded for the normal estimate's stencil.
+    normals : (h, w, 3) float
+        The window's camera-frame normals: ``normals`` cropped, or estimated from the depth
+        smoothed within the mask.
+    ok : (h, w) bool
+        Pixels where a candidate may be drawn (:func:`compute_candidate_mask`).
+    """
+    H, W = depth.shape
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    pad = int(np.ceil(3 * normal_smoothing_px)) + 2
+    v0, v1 = max(rows[0] - pad, 0), min(rows[-1] + 1 + pad, H)
+    u0, u1 = max(cols[0] - pad, 0), min(cols[-1] + 1 + pad, W)
+    window = depth.crop(v0, v1, u0, u1)
+    if normals is None:
+        normals_w = compute_normals_from_depth(
+            window, smoothing_px=normal_smoothing_px, smoothing_mask=mask[v0:v1, u0:u1]
+        )
+    else:
+        normals_w = normals[v0:v1, u0:u1]
+    ok = compute_candidate_mask(
+        window,
+        normals_w,
+        mask[v0:v1, u0:u1],
+        max_approach_angle_deg,
+        int(margin_px),
+        offset_px=(u0, v0),
+        full_shape=(H, W),
+    )
+    return (v0, v1, u0, u1), normals_w, ok
+
+
 def sample_image_grasps(
     depth: DepthImage,
     n: int,
@@ -122,29 +166,10 @@ def sample_image_grasps(
         normals = np.asarray(normals)
         if normals.shape != depth.shape + (3,):
             raise DepthError(f"normals have shape {normals.shape}, expected {depth.shape + (3,)}")
-    # Work in the window around the mask (plus room for the normal estimate's stencil).
-    H, W = depth.shape
-    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
-    pad = int(np.ceil(3 * normal_smoothing_px)) + 2
-    v0, v1 = max(rows[0] - pad, 0), min(rows[-1] + 1 + pad, H)
-    u0, u1 = max(cols[0] - pad, 0), min(cols[-1] + 1 + pad, W)
-    window = depth.crop(v0, v1, u0, u1)
-    if normals is None:
-        if not window.valid_mask.any():
-            return _empty()
-        normals_w = compute_normals_from_depth(
-            window, smoothing_px=normal_smoothing_px, smoothing_mask=mask[v0:v1, u0:u1]
-        )
-    else:
-        normals_w = normals[v0:v1, u0:u1]
-    ok = compute_candidate_mask(
-        window,
-        normals_w,
-        mask[v0:v1, u0:u1],
-        max_approach_angle_deg,
-        int(margin_px),
-        offset_px=(u0, v0),
-        full_shape=(H, W),
+    if normals is None and not depth.valid_mask[mask].any():
+        return _empty()
+    (v0, _, u0, u1), normals_w, ok = compute_candidate_window(
+        depth, mask, max_approach_angle_deg, margin_px, normals, normal_smoothing_px
     )
     flat = np.flatnonzero(ok)
     if len(flat) == 0 or n == 0:
@@ -157,7 +182,7 @@ def sample_image_grasps(
         flat = rng.permutation(flat)
     r, c = np.divmod(flat, u1 - u0)
     pixels = np.stack([c + u0, r + v0], axis=1).astype(np.float64)
-    z = window.depth_m[r, c].astype(np.float64)
+    z = depth.depth_m[r + v0, c + u0].astype(np.float64)
     points = depth.intrinsics.deproject(pixels, z)
     approaches = -normals_w[r, c].astype(np.float64)
     approaches /= np.linalg.norm(approaches, axis=1, keepdims=True)
