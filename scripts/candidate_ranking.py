@@ -37,9 +37,10 @@ from evaluation.backend import SimulationBackend  # noqa: E402
 from evaluation.config import EvaluationConfig  # noqa: E402
 from suctionkit.contact.robust import compute_robustness  # noqa: E402
 from suctionkit.dataset.generate import LABEL_THRESHOLD  # noqa: E402
+from suctionkit.errors import ObjectSetError  # noqa: E402
 from suctionkit.geometry import invert_transform  # noqa: E402
 from suctionkit.objects import load_object_folder  # noqa: E402
-from suctionkit.objects.classes import MANIFEST_NAME  # noqa: E402
+from suctionkit.objects.folder import read_validation_manifest  # noqa: E402
 
 
 def parse_params(items: list[str]) -> dict[str, dict]:
@@ -128,9 +129,10 @@ def main(argv=None) -> int:
     parser.add_argument("--cap", type=int, default=40, help="candidates judged per scene")
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args(argv)
-    manifest = json.loads((Path(args.objects) / MANIFEST_NAME).read_text())
-    if manifest.get("seed", 0) == 0:
-        print(f"error: {args.objects} has seed 0: that is the bundled test set", file=sys.stderr)
+    try:
+        manifest = read_validation_manifest(args.objects)
+    except ObjectSetError as exc:
+        print(f"error: {exc}", file=sys.stderr)
         return 2
     params = parse_params(args.param)
     backend = SimulationBackend.from_config(EvaluationConfig())
@@ -156,7 +158,8 @@ def main(argv=None) -> int:
             print(f"{'':12s} {name:24s} {100 * r['top1_success']:8.0f} {fmt(r['ap_judge'])} "
                   f"{fmt(r['ap_label'])}")  # fmt: skip
     if args.json:
-        args.json.write_text(json.dumps({"objects": str(args.objects), "candidates":
+        args.json.write_text(json.dumps({"objects": str(args.objects), "seed_of_objects":
+                                         manifest.get("seed"), "candidates":
                                          args.candidates, "params": params, "summary": summary,
                                          "scenes": scenes}, indent=1) + "\n")  # fmt: skip
     return 0

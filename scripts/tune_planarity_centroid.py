@@ -25,7 +25,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from evaluation.config import EvaluationConfig  # noqa: E402
 from evaluation.runner import run_evaluation  # noqa: E402
-from suctionkit.objects.classes import MANIFEST_NAME  # noqa: E402
+from suctionkit.errors import ObjectSetError  # noqa: E402
+from suctionkit.objects.folder import read_validation_manifest  # noqa: E402
 
 THRESHOLDS_MM = (1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0)
 
@@ -39,9 +40,10 @@ def main(argv=None) -> int:
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args(argv)
-    manifest = json.loads((Path(args.objects) / MANIFEST_NAME).read_text())
-    if manifest.get("seed", 0) == 0:
-        print(f"error: {args.objects} has seed 0: that is the bundled test set", file=sys.stderr)
+    try:
+        manifest = read_validation_manifest(args.objects)
+    except ObjectSetError as exc:
+        print(f"error: {exc}", file=sys.stderr)
         return 2
     rows = []
     for t_mm in (float(x) for x in args.thresholds_mm.split(",")):

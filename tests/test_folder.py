@@ -114,3 +114,18 @@ def test_repair_mode_reaches_the_folder(tmp_path):
     hull = load_object_folder(tmp_path, repair="hull")
     assert hull.names == ("ok", "open") or set(hull.names) == {"ok", "open"}
     assert any("convex hull" in r for r in hull.load("open").repairs)
+
+
+def test_tuning_scripts_refuse_the_test_set(tmp_path):
+    import json
+
+    from suctionkit.errors import ObjectSetError
+    from suctionkit.objects.classes import BUNDLED_ROOT
+    from suctionkit.objects.folder import read_validation_manifest
+
+    with pytest.raises(ObjectSetError, match="seed 0"):
+        read_validation_manifest(BUNDLED_ROOT)
+    with pytest.raises(ObjectSetError, match="no manifest.json"):
+        read_validation_manifest(tmp_path)
+    (tmp_path / "manifest.json").write_text(json.dumps({"seed": 2}))
+    assert read_validation_manifest(tmp_path)["seed"] == 2

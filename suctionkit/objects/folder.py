@@ -57,6 +57,24 @@ def is_object_folder(name: str | Path) -> bool:
     return Path(name).expanduser().is_dir()
 
 
+def read_validation_manifest(path: str | Path) -> dict:
+    """The manifest of a folder of generated validation objects, refusing the test set.
+
+    Tuning scripts take their objects through this: a folder without a manifest, or with seed 0
+    (``fixtures/objects``, the bundled test set), is an ObjectSetError naming the folder.
+    """
+    file = Path(path) / MANIFEST_NAME
+    if not file.is_file():
+        raise ObjectSetError(
+            f"{path} has no {MANIFEST_NAME}: make validation objects with "
+            "`suctionkit objects generate --seed S` (S != 0)"
+        )
+    manifest = json.loads(file.read_text())
+    if manifest.get("seed", 0) == 0:
+        raise ObjectSetError(f"{path} has seed 0: that is the bundled test set")
+    return manifest
+
+
 def load_object_folder(path: str | Path, repair: str = DEFAULT_REPAIR) -> ObjectSet:
     """A folder of meshes as an object set (see the module docstring for the layout).
 
