@@ -26,6 +26,7 @@ from evaluation.sim import (  # noqa: E402
     load_convex_decomposition,
     run_trial,
     settle_object,
+    simulate_trial,
 )
 from suctionkit.constants import GRAVITY_M_S2  # noqa: E402
 from suctionkit.errors import ConfigError, GraspError  # noqa: E402
@@ -76,23 +77,92 @@ def test_head_on_grasp_on_box_top_succeeds(box200):
     assert out.seal_details["sealed"] and out.seal_details["tilt_deg"] < 0.1
     # The pull peaks at m (g + a_lift): 0.2 kg * (9.81 + 3) m/s^2 = 2.56 N.
     assert out.max_pull_force_n == pytest.approx(0.2 * (GRAVITY_M_S2 + 3.0), rel=0.05)
-    # Sideways acceleration of 3 m/s^2 shears the cup by m a = 0.6 N and, acting at the
-    # centre of mass 2.5 cm below the contact, peels it by 0.015 N m.
-    assert out.max_shear_force_n == pytest.approx(0.6, rel=0.1)
-    assert out.max_peel_torque_nm == pytest.approx(0.6 * 0.025, rel=0.1)
+    # Sideways acceleration of 3 m/s^2 swings the box on the bellow: the quasi-static tilt is
+    # m L a / (k + m g L) = 0.1 rad (L = 2.5 cm to the centre of mass, k = 0.1 N m/rad), so
+    # the bellow's torque stays below the rigid weld's m a L = 0.015 N m plus an overshoot.
+    assert 0.005 < out.max_peel_torque_nm < 0.02
+    assert 3.0 < out.max_tilt_deg < 12.0
     assert out.sim_time_s > 1.0
 
 
-def test_static_hold_reads_weight_and_lever_torque(box200):
-    """With no motion the constraint holds the weight m g and the torque m g d about the cup."""
-    # Lift 5 mm so slowly (0.02 m/s^2) that inertia is negligible, then hold.
-    config = JudgeConfig(
-        lift_height_m=0.005,
-        lift_speed_m_s=0.01,
-        lift_accel_m_s2=0.02,
+def test_rigid_attachment_reads_the_lever_torque(box200):
+    """The weld (``attachment="rigid"``) carries the sideways inertia m a = 0.6 N in shear and
+    its moment about the contact, 0.6 N x 2.5 cm = 0.015 N m, in peel; it never tilts."""
+    config = JudgeConfig(attachment="rigid")
+    out = run_trial(box200, resting(box200), top_down(0.0, 0.0, 0.05), config=config)
+    assert out.success
+    assert out.max_shear_force_n == pytest.approx(0.6, rel=0.1)
+    assert out.max_peel_torque_nm == pytest.approx(0.6 * 0.025, rel=0.1)
+    assert out.max_tilt_deg == 0.0
+
+
+def _static_hold_config(**kw) -> JudgeConfig:
+    """Lift 2 cm so slowly (0.05 m/s^2) that inertia is negligible, then hold."""
+    return JudgeConfig(
+        lift_height_m=0.02,
+        lift_speed_m_s=0.05,
+        lift_accel_m_s2=0.05,
         transport_distance_m=0.0,
-        hold_time_s=0.2,
+        hold_time_s=0.6,
+        **kw,
     )
+
+
+def _equilibrium_tilt(k, mg, d, h):
+    """Tilt at which a bellow of stiffness k balances gravity on a mass hung d off its centre
+    of mass (which sits h below the lip): k theta = m g (d cos theta - h sin theta)."""
+    from scipy.optimize import brentq
+
+    return brentq(lambda t: k * t - mg * (d * np.cos(t) - h * np.sin(t)), 0.0, 1.0)
+
+
+def test_static_hold_on_the_bellow_hangs_at_the_analytic_tilt(box200):
+    """Held 2 cm off its centre of mass (2.5 cm below the lip), the box turns on the bellow
+    until the spring balances gravity, at 14.6 degrees. The lip, tilted with the box, carries
+    m g cos theta as pull and m g sin theta in shear, and the peel torque is k theta."""
+    tool = SuctionToolConfig()
+    k, mg = tool.bellow_tilt_stiffness_nm_rad, 0.2 * GRAVITY_M_S2
+    theta = _equilibrium_tilt(k, mg, 0.02, 0.025)
+    assert np.degrees(theta) == pytest.approx(14.6, abs=0.1)
+    out, trace = simulate_trial(
+        box200,
+        resting(box200),
+        top_down(0.02, 0.0, 0.05),
+        _static_hold_config(),
+        record_trace=True,
+    )
+    assert out.success, out
+    end = trace.judged.nonzero()[0][-20:]
+    assert trace.tilt_deg[end].mean() == pytest.approx(np.degrees(theta), abs=0.3)
+    assert trace.loads[end, 0].mean() == pytest.approx(mg * np.cos(theta), rel=0.03)
+    assert trace.loads[end, 2].mean() == pytest.approx(mg * np.sin(theta), rel=0.05)
+    assert trace.loads[end, 1].mean() == pytest.approx(k * theta, rel=0.05)
+
+
+def test_the_bellow_stops_at_its_largest_tilt(box200):
+    """A soft bellow (k = 0.02 N m/rad) would hang the same box at 29 degrees; the folds close
+    at 20 degrees and the stop carries the rest of the moment there."""
+    tool = SuctionToolConfig(bellow_tilt_stiffness_nm_rad=0.02)
+    mg = 0.2 * GRAVITY_M_S2
+    assert np.degrees(_equilibrium_tilt(0.02, mg, 0.02, 0.025)) > 29.0
+    out, trace = simulate_trial(
+        box200,
+        resting(box200),
+        top_down(0.02, 0.0, 0.05),
+        _static_hold_config(tool=tool),
+        record_trace=True,
+    )
+    end = trace.judged.nonzero()[0][-20:]
+    tilt = trace.tilt_deg[end].mean()
+    assert 20.0 < tilt < 21.0  # just past the stop: 5 N m/rad gives a little
+    t = np.radians(tilt)
+    peel = trace.loads[end, 1].mean()
+    assert peel == pytest.approx(mg * (0.02 * np.cos(t) - 0.025 * np.sin(t)), rel=0.05)
+
+
+def test_static_hold_on_a_weld_reads_weight_and_lever_torque(box200):
+    """With the rigid attachment the constraint holds the weight m g and the torque m g d."""
+    config = _static_hold_config(attachment="rigid")
     out = run_trial(box200, resting(box200), top_down(0.02, 0.0, 0.05), config=config)
     assert out.success
     mg = 0.2 * GRAVITY_M_S2
@@ -306,19 +376,36 @@ def test_seal_on_tilted_plane_follows_the_angle_limit(tilt_deg, sealed, reason):
     assert bool(check.sealed[0]) is sealed and check.reason[0] == reason
     assert check.tilt_deg[0] == pytest.approx(tilt_deg, abs=1e-6)
     assert check.depth_range_m[0] == pytest.approx(0.015 * np.tan(np.radians(tilt_deg)), abs=1e-9)
+    # The bellow tilts onto the plane: none of the depth spread is left to its stroke.
+    assert check.residual_range_m[0] == pytest.approx(0.0, abs=1e-9)
 
 
-def test_seal_rejects_a_tilt_beyond_the_bellow_travel():
-    tool = SuctionToolConfig(bellow_travel_m=0.002)  # 15 mm x tan(10 deg) = 2.6 mm > 2 mm
-    check = _seal(tool, *_plane_depths(tool, 10.0))
-    assert check.reason[0] == "depth_range"
+def test_seal_rejects_a_saddle_beyond_the_bellow_travel():
+    """A saddle (a cos 2 theta on the rim) is smooth, so the lip follows it, but its spread
+    2 a must fit the bellow's stroke: 2 mm of 4 mm seals, 5 mm does not."""
+    tool = SuctionToolConfig()
+    rim_xy, inner_xy = create_cup_pattern(tool)
+    r = tool.cup_radius_m
+
+    def saddle(a):
+        def z(xy):
+            return a * (xy[:, 0] ** 2 - xy[:, 1] ** 2) / r**2
+
+        return _seal(tool, rim_xy, inner_xy, 0.05 + z(rim_xy), 0.05 + z(inner_xy))
+
+    gentle, steep = saddle(0.001), saddle(0.0025)
+    assert gentle.reason[0] == "sealed"
+    assert gentle.residual_range_m[0] == pytest.approx(0.002, rel=1e-6)
+    assert gentle.lip_residual_m[0] < 1e-9
+    assert steep.reason[0] == "bellow_travel"
 
 
-@pytest.mark.parametrize(("slope_deg", "reason"), [(10.0, "sealed"), (25.0, "rim_not_planar")])
+@pytest.mark.parametrize(("slope_deg", "reason"), [(10.0, "sealed"), (20.0, "lip_shape")])
 def test_seal_on_a_roof_ridge_depends_on_lip_conformance(slope_deg, reason):
-    """A roof ridge: every rim point is on the surface and the best-fit plane faces the cup,
-    but the rim points on the ridge line lie tan(slope) r 2/pi below the mean plane: 0.84 mm at
-    10 degrees per side (the 1 mm lip follows it), 2.2 mm at 25 degrees (it does not)."""
+    """A roof ridge (a crease through the cup): every rim point is on the surface and the
+    best-fit plane faces the cup, but the crease is not a smooth bend. At 10 degrees per side
+    the lip follows the 0.28 mm it leaves beyond the bellow's smooth bend; at 20 degrees,
+    0.58 mm, it does not."""
     tool = SuctionToolConfig()
     rim_xy, inner_xy = create_cup_pattern(tool)
     slope = np.tan(np.radians(slope_deg))
@@ -339,19 +426,23 @@ def test_seal_rejects_a_bump_inside_the_cup():
 
 
 def test_cup_load_limits():
+    """The pull is limited by the payload (8.83 N); peel, shear and twist by the lip's normal
+    force N = p A - pull, with p A = 12.37 N the vacuum's force on the lip."""
     tool = SuctionToolConfig()
     hold = tool.holding_force_n
     assert hold == pytest.approx(0.9 * GRAVITY_M_S2)
-    assert tool.suction_force_n == pytest.approx(70_000 * np.pi * 0.0075**2)
+    pa = tool.suction_force_n
+    assert pa == pytest.approx(70_000 * np.pi * 0.0075**2)
     r = tool.cup_radius_m
     reactions = np.array(
         [
             [0, 0, -0.99 * hold, 0, 0, 0],  # pull just below the hold
             [0, 0, -1.01 * hold, 0, 0, 0],  # just above
-            [0, 0, -2.0, 0.99 * r * (hold - 2.0), 0, 0],  # peel at the reduced capacity
-            [0, 0, -2.0, 1.01 * r * (hold - 2.0), 0, 0],
-            [0.51 * hold, 0, 0, 0, 0, 0],  # shear above mu F_hold
-            [0, 0, 0, 0, 0, 0.51 * r * hold],  # twist above mu r F_hold
+            [0, 0, -2.0, 0.99 * r * (pa - 2.0), 0, 0],  # peel at the reduced capacity
+            [0, 0, -2.0, 1.01 * r * (pa - 2.0), 0, 0],
+            [0.51 * pa, 0, 0, 0, 0, 0],  # shear above mu p A
+            [0, 0, 0, 0, 0, 0.51 * r * pa],  # twist above mu r p A
+            [0.49 * pa, 0, 0, 0, 0, 0],  # shear below it
         ]
     )
     _, utilisation = compute_cup_loads(reactions, tool)
@@ -362,6 +453,7 @@ def test_cup_load_limits():
         [False, True, False, False],
         [False, False, True, False],
         [False, False, False, True],
+        [False, False, False, False],
     ]
     assert utilisation[0, 0] == pytest.approx(0.99) and utilisation[3, 1] == pytest.approx(1.01)
 

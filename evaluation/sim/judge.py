@@ -26,11 +26,19 @@ import logging
 from dataclasses import dataclass, field, fields
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from evaluation.sim.collision import compute_cylinder_min_z, compute_cylinder_penetration
-from evaluation.sim.tool import SuctionToolConfig, compute_lip_seal, create_cup_pattern
+from evaluation.sim.tool import (
+    SuctionToolConfig,
+    compute_alignment,
+    compute_bellow_torque,
+    compute_lip_seal,
+    create_cup_pattern,
+)
 from evaluation.sim.world import SimWorld, WorldConfig, pose_to_pq, pq_to_pose
 from suctionkit.config import ConfigMixin
+from suctionkit.constants import GRAVITY_M_S2
 from suctionkit.errors import ConfigError, GraspError
 from suctionkit.geometry import compute_frames, exp_so3, invert_transform, make_transform
 from suctionkit.grasp import SuctionGrasps
@@ -94,6 +102,10 @@ class JudgeConfig(ConfigMixin):
     with the cup's limits (the bellow does not respond to single-step solver spikes)."""
     constraint_max_force_n: float = 1000.0
     """Force limit of the attachment constraint (far above any cup limit)."""
+    attachment: str = "bellows"
+    """How the sealed object hangs from the tool: ``"bellows"``, a ball joint at the lip
+    centre with the bellow's restoring torque and hard stop (the paper's compliant single-bellow
+    cup), or ``"rigid"``, a weld (a stiff flat cup; the judge before the bellow existed)."""
     position_noise_m: float = 0.0
     """Standard deviation of execution error of the contact point per axis (needs ``rng``)."""
     approach_noise_rad: float = 0.0
@@ -118,6 +130,7 @@ class JudgeConfig(ConfigMixin):
             "hold_time_s": self.hold_time_s >= 0,
             "force_filter_s": self.force_filter_s >= 0,
             "constraint_max_force_n": self.constraint_max_force_n > 0,
+            "attachment": self.attachment in ("bellows", "rigid"),
             "position_noise_m": self.position_noise_m >= 0,
             "approach_noise_rad": self.approach_noise_rad >= 0,
         }
@@ -125,7 +138,7 @@ class JudgeConfig(ConfigMixin):
             checks,
             "angles in [0, 180] degrees, distances and noise >= 0, speeds and "
             "accelerations > 0, transport_direction a 3-vector with a horizontal "
-            "component",
+            "component, attachment 'bellows' or 'rigid'",
         )
 
 
@@ -156,6 +169,8 @@ class TrialOutcome:
         ``"pull"``, ``"peel"``, ``"shear"`` or ``"twist"`` for a drop, else ``""``.
     holding_force_n : float
         The cup's pull-off capacity used for the limits.
+    max_tilt_deg : float
+        Largest tilt of the bellow while the object hung from it (0 for a rigid attachment).
     """
 
     success: bool
@@ -169,6 +184,7 @@ class TrialOutcome:
     max_twist_torque_nm: float = 0.0
     failure_mode: str = ""
     holding_force_n: float = 0.0
+    max_tilt_deg: float = 0.0
 
     def to_dict(self) -> dict:
         """JSON-ready dict."""
@@ -260,14 +276,15 @@ def compute_cup_loads(
         Pull-off force, peel torque, shear force and twist torque.
     utilisation : (K, 4) float64
         Each load over its limit (above 1: the cup lets go). The limits are the holding force
-        for the pull; ``peel_factor * r * N`` for peel; ``mu * N`` for shear; ``mu * r * N``
-        for twist, with ``N = F_hold + f_z`` the lip's normal force (the vacuum's hold less
-        the pull, plus any push). A load on a zero limit has infinite utilisation.
+        ``min(p A, payload g)`` for the pull; ``peel_factor * r * N`` for peel; ``mu * N`` for
+        shear; ``mu * r * N`` for twist, with ``N = p A + f_z`` the lip's normal force (the
+        vacuum's force on the lip less the pull, plus any push). A load on a zero limit has
+        infinite utilisation.
     """
     f, tau = reactions[:, :3], reactions[:, 3:]
     hold = tool.holding_force_n
     pull = np.maximum(-f[:, 2], 0.0)
-    normal = np.maximum(hold + f[:, 2], 0.0)
+    normal = np.maximum(tool.suction_force_n + f[:, 2], 0.0)
     shear = np.hypot(f[:, 0], f[:, 1])
     peel = np.hypot(tau[:, 0], tau[:, 1])
     twist = np.abs(tau[:, 2])
@@ -288,8 +305,7 @@ FAILURE_MODES = ("pull", "peel", "shear", "twist")
 def _name_failure(loads: np.ndarray, utilisation: np.ndarray, tool: SuctionToolConfig) -> str:
     """Name the cause of a drop from one step's (4,) loads and utilisations.
 
-    A pull beyond the hold leaves the lip no normal force, so every other limit is exceeded
-    too. It is then named ``"pull"`` unless the peel torque's equivalent edge force
+    A pull beyond the hold is named ``"pull"`` unless the peel torque's equivalent edge force
     ``tau / (peel_factor * r)`` is larger than the pull (the cup tips off before it is pulled
     straight off). Otherwise the most overloaded limit names the failure.
     """
@@ -333,6 +349,8 @@ class TrialTrace:
         Commanded position of the contact point (the tool's lip centre).
     object_poses : (K, 4, 4) float64
         ``T_world_object`` after each step.
+    tilt_deg : (K,) float64
+        The bellow's tilt at the start of each step (0 for a rigid attachment).
     loads : (K, 4) float64
         Filtered pull, peel, shear and twist loads (zero where not judged).
     utilisation : (K, 4) float64
@@ -345,6 +363,7 @@ class TrialTrace:
     phase: np.ndarray
     tool_positions: np.ndarray
     object_poses: np.ndarray
+    tilt_deg: np.ndarray
     loads: np.ndarray
     utilisation: np.ndarray
     judged: np.ndarray
@@ -491,25 +510,45 @@ def simulate_trial(
                 TrialReason.NO_SEAL, "seal", seal_details=details, holding_force_n=hold
             )
             return outcome, None
-        return _execute_lift(world, seal.contact_points[0], frame, config, details, record_trace)
+        return _execute_lift(
+            world,
+            seal.contact_points[0],
+            seal.plane_normals[0],
+            frame,
+            config,
+            details,
+            record_trace,
+        )
 
 
 def _execute_lift(
     world: SimWorld,
     contact: np.ndarray,
+    plane_normal: np.ndarray,
     frame: np.ndarray,
     config: JudgeConfig,
     details: dict,
     record_trace: bool,
 ) -> tuple[TrialOutcome, TrialTrace | None]:
-    """Attach at ``contact`` with the cup frame ``frame``, then lift, transport and hold."""
+    """Attach at ``contact`` with the cup frame ``frame``, then lift, transport and hold.
+
+    ``attachment="bellows"``: the object hangs from the tool through a ball joint at the lip
+    centre, and the bellow's restoring torque (:func:`compute_bellow_torque`) is applied every
+    step; the lip starts tilted onto the rim plane (normal ``plane_normal``, pointing back at
+    the tool). ``attachment="rigid"``: a weld at the contact in the cup frame.
+    """
     import pybullet
 
     c = world.client
     tool = config.tool
+    bellows = config.attachment == "bellows"
+    axis = frame[:, 2]
+    R_align = compute_alignment(axis, -plane_normal) if bellows else np.eye(3)
+    lip0 = R_align @ frame
     T_world_cup = make_transform(frame, contact)
     pos, quat = c.getBasePositionAndOrientation(world.object_id)
-    T_inertial_cup = invert_transform(pq_to_pose(pos, quat)) @ T_world_cup
+    T_world_inertial0 = pq_to_pose(pos, quat)
+    T_inertial_cup = invert_transform(T_world_inertial0) @ T_world_cup
     parent_pos, parent_quat = pose_to_pq(T_inertial_cup)
     child_pos, child_quat = pose_to_pq(T_world_cup)
     cid = c.createConstraint(
@@ -517,7 +556,7 @@ def _execute_lift(
         -1,
         -1,
         -1,
-        pybullet.JOINT_FIXED,
+        pybullet.JOINT_POINT2POINT if bellows else pybullet.JOINT_FIXED,
         [0.0, 0.0, 0.0],
         parentFramePosition=parent_pos,
         childFramePosition=child_pos,
@@ -525,8 +564,12 @@ def _execute_lift(
         childFrameOrientation=child_quat,
     )
     c.changeConstraint(cid, maxForce=config.constraint_max_force_n)
-    path, phase_index = compute_tool_path(contact, config)
+    R_inertial0 = T_world_inertial0[:3, :3]
+    lip_in_inertial = T_inertial_cup[:3, 3]
+    mass = world.mass.mass_kg
+    principal = np.diag(world.mass.principal_inertia)
     dt = config.world.time_step_s
+    path, phase_index = compute_tool_path(contact, config)
     window = max(1, int(round(config.force_filter_s / dt)))
     raw = np.zeros((len(path), 6))
     trace_loads = np.zeros((len(path), 4))
@@ -535,19 +578,51 @@ def _execute_lift(
     maxima = np.zeros(4)
     end_phase, reason, mode, steps = "done", TrialReason.SUCCESS, "", len(path)
     first_free = None
+    tilts = np.zeros(len(path))
+    gravity = np.array([0.0, 0.0, -GRAVITY_M_S2])
+    # Commanded acceleration of the lip centre during each step (second differences).
+    padded = np.concatenate([[contact, contact], path])
+    tool_accel = (padded[2:] - 2.0 * padded[1:-1] + padded[:-2]) / dt**2
     for k in range(len(path)):
-        c.changeConstraint(
-            cid,
-            jointChildPivot=path[k].tolist(),
-            jointChildFrameOrientation=child_quat,
-            maxForce=config.constraint_max_force_n,
-        )
+        if bellows:
+            pos, quat = c.getBasePositionAndOrientation(world.object_id)
+            R_inertial = pq_to_pose(pos, quat)[:3, :3]
+            R_rel = R_inertial @ R_inertial0.T
+            rotation = Rotation.from_matrix(R_rel @ R_align).as_rotvec()
+            lever = R_inertial @ lip_in_inertial  # centre of mass to the lip
+            inertia = R_inertial @ principal @ R_inertial.T + mass * (
+                np.dot(lever, lever) * np.eye(3) - np.outer(lever, lever)
+            )
+            omega = np.asarray(c.getBaseVelocity(world.object_id)[1])
+            # Gravity and the tool's acceleration act about the lip during the step.
+            expected = np.cross(-lever, mass * (gravity - tool_accel[k]))
+            torque, tilt = compute_bellow_torque(rotation, omega, axis, inertia, dt, tool, expected)
+            c.applyExternalTorque(world.object_id, -1, torque.tolist(), pybullet.WORLD_FRAME)
+            c.changeConstraint(
+                cid, jointChildPivot=path[k].tolist(), maxForce=config.constraint_max_force_n
+            )
+        else:
+            c.changeConstraint(
+                cid,
+                jointChildPivot=path[k].tolist(),
+                jointChildFrameOrientation=child_quat,
+                maxForce=config.constraint_max_force_n,
+            )
         c.stepSimulation()
         state = np.asarray(c.getConstraintState(cid), dtype=np.float64)
-        # pybullet reports the force on the object along world axes and the torque about the
-        # contact along the parent (cup) frame's axes; bring the force into the cup frame.
-        raw[k, :3] = frame.T @ state[:3]
-        raw[k, 3:] = state[3:]
+        if bellows:
+            # A point-to-point constraint reports the force on the tool; the object feels its
+            # negative. It carries no moment: the bellow's torque is the moment at the lip.
+            lip = R_rel @ lip0
+            raw[k, :3] = lip.T @ -state[:3]
+            raw[k, 3:] = lip.T @ torque
+            tilts[k] = tilt
+        else:
+            # pybullet reports the force on the object along world axes and the torque about
+            # the contact along the parent (cup) frame's axes; bring the force into the cup
+            # frame.
+            raw[k, :3] = frame.T @ state[:3]
+            raw[k, 3:] = state[3:]
         if record_trace:
             poses[k] = world.get_object_pose()
         if first_free is None:
@@ -593,6 +668,7 @@ def _execute_lift(
             phase=phase_index[:steps],
             tool_positions=path[:steps],
             object_poses=poses[:steps],
+            tilt_deg=np.degrees(tilts[:steps]),
             loads=trace_loads[:steps],
             utilisation=trace_util[:steps],
             judged=judged,
@@ -608,5 +684,6 @@ def _execute_lift(
         sim_time_s=steps * dt,
         failure_mode=mode,
         holding_force_n=tool.holding_force_n,
+        max_tilt_deg=float(np.degrees(tilts[:steps].max(initial=0.0))),
     )
     return outcome, trace

@@ -41,14 +41,19 @@ class SuctionToolConfig(ConfigMixin):
     shaft_length_m: float = 0.10
     """Length of the tool body behind the cup that must clear the object and table."""
     bellow_travel_m: float = 0.004
-    """How far the bellow can compress along its axis: the largest spread of rim contact depths
-    along the approach that the lip can close onto."""
+    """Axial stroke of the bellow: the largest spread of the rim's contact depths that the
+    bellow can take up once the tilt and offset of the rim's best-fit plane are removed (the
+    bellow absorbs those by tilting and compressing as a whole)."""
     max_surface_angle_deg: float = 15.0
-    """Largest angle between the cup axis and the normal of the rim's best-fit plane (the
-    bellow's angle compensation)."""
-    lip_conform_m: float = 0.001
-    """Largest deviation of any rim point from the rim's best-fit plane that the soft lip can
-    follow (a saddle, a ridge, a curved surface)."""
+    """Largest angle between the cup axis and the normal of the rim's best-fit plane that the
+    lip seals on (the bellow's angle compensation)."""
+    lip_conform_m: float = 0.0003
+    """Largest deviation of the rim from its smooth part (the rim's residual from the best-fit
+    plane with its Fourier terms up to ``lip_smooth_order`` removed) that the soft lip can
+    follow. A saddle or a cylinder is smooth and passes; a step or a narrow ridge is not."""
+    lip_smooth_order: int = 3
+    """Highest order of the rim residual's Fourier terms (about the cup axis) that the bellow
+    and lip follow by bending as a whole: order 2 is a saddle or cylinder, 3 a twisted one."""
     max_inner_protrusion_m: float = 0.004
     """Surface inside the ring may rise this far above the rim plane into the cup's interior."""
     max_inner_gap_m: float = 0.005
@@ -59,14 +64,29 @@ class SuctionToolConfig(ConfigMixin):
     inner_ring_fractions: tuple[float, ...] = (0.25, 0.5, 0.75)
     """Radii of the inner rings of rays, as fractions of the cup radius (plus one centre ray)."""
     vacuum_pressure_pa: float = 70_000.0
-    """Pressure difference the generator holds under the cup (VM5-NC class: 0.6-0.8 bar)."""
+    """Pressure difference the generator holds under the cup (VM5-NC class: 0.6-0.8 bar).
+    Times the cup area it is the vacuum's force on the lip, ``suction_force_n``."""
     payload_kg: float = 0.9
-    """Rated payload of the vacuum system (paper Sec. VII-B: about 0.9 kg); the holding force
-    is capped at ``payload_kg * g``."""
+    """Rated payload of the vacuum system (paper Sec. VII-B: about 0.9 kg); the pull-off limit
+    ``holding_force_n`` is the suction force capped at ``payload_kg * g``."""
     friction_coefficient: float = 0.5
     """Coulomb friction between the silicone lip and the object (the paper's mean mu)."""
     peel_factor: float = 1.0
-    """Peel capacity as a fraction of the rigid-ring tipping moment ``r * (F_hold + f_z)``."""
+    """Peel capacity ``eta`` as a fraction of the tipping moment of the ring about its edge,
+    ``r * (p A - pull)``."""
+    bellow_tilt_stiffness_nm_rad: float = 0.1
+    """Restoring torque per radian of the bellow's tilt (bending) from its axis."""
+    bellow_twist_stiffness_nm_rad: float = 0.3
+    """Restoring torque per radian of twist about the cup axis (a bellow is stiff in torsion)."""
+    bellow_damping_nms_rad: float = 0.01
+    """Viscous damping of the bellow's tilt and twist (silicone is lossy)."""
+    bellow_max_tilt_deg: float = 20.0
+    """The bellow's largest tilt: its folds close there and it stops as a hard stop."""
+    bellow_stop_stiffness_nm_rad: float = 5.0
+    """Stiffness of the hard stop beyond ``bellow_max_tilt_deg`` (closed folds are far
+    stiffer than the open bellow)."""
+    bellow_stop_damping_nms_rad: float = 0.02
+    """Damping of the hard stop (no bounce off the closed folds)."""
 
     def __post_init__(self) -> None:
         fractions = tuple(self.inner_ring_fractions)
@@ -80,6 +100,8 @@ class SuctionToolConfig(ConfigMixin):
             "bellow_travel_m": self.bellow_travel_m >= 0,
             "max_surface_angle_deg": 0 <= self.max_surface_angle_deg < 90,
             "lip_conform_m": self.lip_conform_m >= 0,
+            "lip_smooth_order": int(self.lip_smooth_order) == self.lip_smooth_order
+            and 0 <= self.lip_smooth_order <= 8,
             "max_inner_protrusion_m": self.max_inner_protrusion_m >= 0,
             "max_inner_gap_m": self.max_inner_gap_m >= 0,
             "num_rim_points": int(self.num_rim_points) == self.num_rim_points
@@ -89,12 +111,19 @@ class SuctionToolConfig(ConfigMixin):
             "payload_kg": self.payload_kg > 0,
             "friction_coefficient": self.friction_coefficient >= 0,
             "peel_factor": self.peel_factor > 0,
+            "bellow_tilt_stiffness_nm_rad": self.bellow_tilt_stiffness_nm_rad >= 0,
+            "bellow_twist_stiffness_nm_rad": self.bellow_twist_stiffness_nm_rad >= 0,
+            "bellow_damping_nms_rad": self.bellow_damping_nms_rad >= 0,
+            "bellow_max_tilt_deg": 0 < self.bellow_max_tilt_deg < 90,
+            "bellow_stop_stiffness_nm_rad": self.bellow_stop_stiffness_nm_rad > 0,
+            "bellow_stop_damping_nms_rad": self.bellow_stop_damping_nms_rad >= 0,
         }
         self.check_ranges(
             checks,
             "lengths > 0, cup_body_radius_m >= cup_radius_m, angle in [0, 90), "
-            "num_rim_points integer >= 8, ring fractions in (0, 1), pressure in (0, "
-            "101325] Pa",
+            "num_rim_points integer >= 8, lip_smooth_order integer in [0, 8], ring "
+            "fractions in (0, 1), pressure in (0, 101325] Pa, stiffnesses and damping >= 0, "
+            "bellow_max_tilt_deg in (0, 90)",
         )
 
     @property
@@ -141,8 +170,8 @@ SEAL_REASONS = (
     "rim_miss",
     "hole",
     "tilt",
-    "depth_range",
-    "rim_not_planar",
+    "bellow_travel",
+    "lip_shape",
     "protrusion",
 )
 """Seal verdicts, in the order they are tested (the first failing one is reported)."""
@@ -165,9 +194,15 @@ class SealCheck:
     tilt_deg : (N,) float64
         Angle between the cup axis and the rim plane's normal.
     depth_range_m : (N,) float64
-        Spread of rim contact depths along the approach.
+        Spread of rim contact depths along the approach (tilt included).
     plane_deviation_m : (N,) float64
         Largest distance of a rim point from the best-fit plane.
+    residual_range_m : (N,) float64
+        Spread of the rim's distances from the best-fit plane: what the bellow's stroke must
+        take up once it has tilted and moved onto the plane.
+    lip_residual_m : (N,) float64
+        Largest distance of a rim point from the rim's smooth shape (the plane residual less
+        its Fourier terms up to ``lip_smooth_order``): what the lip itself must follow.
     inner_protrusion_m, inner_gap_m : (N,) float64
         Largest rise of the interior above, and drop below, the rim plane (missed interior
         rays count as an infinite gap).
@@ -185,6 +220,8 @@ class SealCheck:
     tilt_deg: np.ndarray
     depth_range_m: np.ndarray
     plane_deviation_m: np.ndarray
+    residual_range_m: np.ndarray
+    lip_residual_m: np.ndarray
     inner_protrusion_m: np.ndarray
     inner_gap_m: np.ndarray
     first_contact_depth_m: np.ndarray
@@ -204,6 +241,8 @@ class SealCheck:
             "tilt_deg",
             "depth_range_m",
             "plane_deviation_m",
+            "residual_range_m",
+            "lip_residual_m",
             "inner_protrusion_m",
             "inner_gap_m",
             "first_contact_depth_m",
@@ -213,6 +252,35 @@ class SealCheck:
         out["contact_point"] = [clean(x) for x in self.contact_points[i]]
         out["plane_normal"] = [clean(x) for x in self.plane_normals[i]]
         return out
+
+
+def compute_rim_roughness(residual: np.ndarray, rim_xy: np.ndarray, order: int) -> np.ndarray:
+    """The part of a rim residual that is not a smooth bend of the lip.
+
+    Parameters
+    ----------
+    residual : (N, R) float64
+        Signed distances of the R rim points from a reference plane.
+    rim_xy : (R, 2) float64
+        Where the rim points sit in the cup's plane (their angle about the cup axis is used).
+    order : int
+        Fourier terms ``cos(k theta)``, ``sin(k theta)`` for ``k <= order`` are the smooth
+        part, fitted by least squares and removed.
+
+    Returns
+    -------
+    roughness : (N, R) float64
+        The residual less its smooth part. A saddle ``a cos(2 theta)`` leaves nothing at
+        ``order >= 2``; a 1 mm step across the cup leaves about 0.45 mm at ``order = 3``.
+    """
+    theta = np.arctan2(rim_xy[:, 1], rim_xy[:, 0])
+    k = np.arange(1, int(order) + 1)
+    basis = np.concatenate(
+        [np.ones((len(theta), 1)), np.cos(np.outer(theta, k)), np.sin(np.outer(theta, k))],
+        axis=1,
+    )
+    coefficients = residual @ np.linalg.pinv(basis).T
+    return residual - coefficients @ basis.T
 
 
 def compute_lip_seal(
@@ -230,10 +298,14 @@ def compute_lip_seal(
     Every ray ``k`` of placement ``n`` starts at ``origins[n] + frames[n] @ (xy_k, 0)`` and runs
     along ``approaches[n]``; its depth is the distance travelled to the first hit (``inf`` for a
     miss). The cup seals iff every rim ray hits; every interior ray hits; the rim's best-fit
-    plane is within ``max_surface_angle_deg`` of facing the cup; the rim depths spread by at
-    most ``bellow_travel_m``; no rim point leaves the plane by more than ``lip_conform_m``; and
-    the interior neither rises more than ``max_inner_protrusion_m`` into the cup nor drops more
-    than ``max_inner_gap_m`` behind the plane.
+    plane is within ``max_surface_angle_deg`` of facing the cup (the bellow tilts onto it and
+    compresses to it, which takes up the plane's tilt and offset); the rim's distances from that
+    plane spread by at most ``bellow_travel_m`` (the stroke that is left to the bellow); the
+    residual is smooth: no rim point is more than ``lip_conform_m`` from its Fourier terms up to
+    ``lip_smooth_order`` (a saddle or cylinder bends the lip as a whole, a step or narrow ridge
+    must be followed by the lip alone); and the interior neither rises more than
+    ``max_inner_protrusion_m`` into the cup nor drops more than ``max_inner_gap_m`` behind the
+    plane.
 
     Parameters
     ----------
@@ -283,7 +355,12 @@ def compute_lip_seal(
     normal = np.where(np.sum(normal * approaches, axis=1, keepdims=True) > 0, -normal, normal)
     cos_tilt = np.clip(-np.sum(normal * approaches, axis=1), -1.0, 1.0)
     tilt_deg = np.degrees(np.arccos(cos_tilt))
-    deviation = np.abs(np.einsum("nkj,nj->nk", rim_pts - centroid[:, None, :], normal)).max(axis=1)
+    residual = np.einsum("nkj,nj->nk", rim_pts - centroid[:, None, :], normal)
+    deviation = np.abs(residual).max(axis=1)
+    residual_range = residual.max(axis=1) - residual.min(axis=1)
+    lip_residual = np.abs(compute_rim_roughness(residual, rim_xy, tool.lip_smooth_order)).max(
+        axis=1
+    )
     height = np.einsum("nkj,nj->nk", inner_pts - centroid[:, None, :], normal)
     protrusion = np.where(inner_hit, height, -np.inf).max(axis=1)
     gap = np.where(inner_hit, -height, np.inf).max(axis=1)
@@ -297,8 +374,8 @@ def compute_lip_seal(
             ~all_rim,
             ~inner_hit.all(axis=1),
             tilt_deg > tool.max_surface_angle_deg,
-            depth_range > tool.bellow_travel_m,
-            deviation > tool.lip_conform_m,
+            residual_range > tool.bellow_travel_m,
+            lip_residual > tool.lip_conform_m,
             protrusion > tool.max_inner_protrusion_m,
         ],
         axis=1,
@@ -321,8 +398,106 @@ def compute_lip_seal(
         tilt_deg=np.where(invalid_plane, np.nan, tilt_deg),
         depth_range_m=depth_range,
         plane_deviation_m=np.where(invalid_plane, np.nan, deviation),
+        residual_range_m=np.where(invalid_plane, np.nan, residual_range),
+        lip_residual_m=np.where(invalid_plane, np.nan, lip_residual),
         inner_protrusion_m=np.where(invalid_plane, np.nan, protrusion),
         inner_gap_m=np.where(invalid_plane, np.nan, gap),
         first_contact_depth_m=first,
         last_contact_depth_m=last,
     )
+
+
+def compute_bellow_torque(
+    rotation_vector: np.ndarray,
+    angular_velocity: np.ndarray,
+    axis: np.ndarray,
+    inertia: np.ndarray,
+    dt_s: float,
+    tool: SuctionToolConfig,
+    external_torque: np.ndarray | None = None,
+) -> tuple[np.ndarray, float]:
+    """The bellow's restoring torque on a held object for one time step.
+
+    The bellow is a rotational spring and damper about the lip centre: stiffness
+    ``bellow_tilt_stiffness_nm_rad`` across the cup axis and ``bellow_twist_stiffness_nm_rad``
+    about it, damping ``bellow_damping_nms_rad``, and past ``bellow_max_tilt_deg`` a hard stop
+    (``bellow_stop_stiffness_nm_rad``, ``bellow_stop_damping_nms_rad``) on the tilt. The
+    torque is integrated implicitly (backward Euler on the object's inertia about the lip), so
+    the stiff stop stays stable for light objects with a small inertia at any time step:
+
+    ``tau = -(I + dt R M^-1)^-1 (K phi + stop + R (omega + dt M^-1 tau_ext))``, ``R = dt K + C``,
+
+    where ``tau_ext`` is the rest of the torque about the lip expected during the step
+    (gravity and the tool's acceleration); with it, a held object at rest feels exactly
+    ``-K phi``.
+
+    Parameters
+    ----------
+    rotation_vector : (3,) float64
+        Rotation from the tool's frame to the lip's, as a rotation vector in world axes.
+    angular_velocity : (3,) float64
+        The object's angular velocity relative to the tool, world axes (rad/s).
+    axis : (3,) float64
+        Unit cup axis of the tool (world).
+    inertia : (3, 3) float64
+        The object's inertia tensor about the lip centre, world axes (kg m^2).
+    dt_s : float
+    tool : SuctionToolConfig
+    external_torque : (3,) float64, optional
+        ``tau_ext`` above, world axes (N m); zero if not given.
+
+    Returns
+    -------
+    torque : (3,) float64
+        Torque the bellow applies to the object, world axes (N m).
+    tilt_rad : float
+        The bellow's tilt: the rotation vector's part across the cup axis.
+
+    Examples
+    --------
+    >>> tool = SuctionToolConfig()
+    >>> tau, tilt = compute_bellow_torque(
+    ...     np.array([0.1, 0.0, 0.0]), np.zeros(3), np.array([0.0, 0.0, -1.0]),
+    ...     np.eye(3), 1e-9, tool)
+    >>> round(float(tau[0]), 4), round(tilt, 3)  # a static spring: -k theta
+    (-0.01, 0.1)
+    """
+    axis = axis / np.linalg.norm(axis)
+    along = np.outer(axis, axis)
+    across = np.eye(3) - along
+    tilt_vec = across @ rotation_vector
+    tilt = float(np.linalg.norm(tilt_vec))
+    stiffness = (
+        tool.bellow_tilt_stiffness_nm_rad * across + tool.bellow_twist_stiffness_nm_rad * along
+    )
+    damping = tool.bellow_damping_nms_rad * np.eye(3)
+    spring = stiffness @ rotation_vector
+    limit = np.radians(tool.bellow_max_tilt_deg)
+    if tilt > limit:
+        u = tilt_vec / tilt
+        stop = np.outer(u, u)
+        spring = spring + tool.bellow_stop_stiffness_nm_rad * (tilt - limit) * u
+        stiffness = stiffness + tool.bellow_stop_stiffness_nm_rad * stop
+        damping = damping + tool.bellow_stop_damping_nms_rad * stop
+    rate = dt_s * stiffness + damping
+    inverse = np.linalg.inv(inertia)
+    predicted = angular_velocity
+    if external_torque is not None:
+        predicted = predicted + dt_s * inverse @ external_torque
+    system = np.eye(3) + dt_s * rate @ inverse
+    torque = -np.linalg.solve(system, spring + rate @ predicted)
+    return torque, tilt
+
+
+def compute_alignment(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The smallest rotation taking unit vector ``a`` onto unit vector ``b``, (3, 3)."""
+    from scipy.spatial.transform import Rotation
+
+    cross = np.cross(a, b)
+    s, c = np.linalg.norm(cross), float(np.dot(a, b))
+    if s < 1e-12:
+        if c > 0:
+            return np.eye(3)
+        ortho = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
+        return Rotation.from_rotvec(np.pi * ortho / np.linalg.norm(ortho)).as_matrix()
+    return Rotation.from_rotvec(cross / s * np.arctan2(s, c)).as_matrix()
