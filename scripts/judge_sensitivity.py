@@ -1,20 +1,24 @@
 """How the evaluation's conclusions move with the judge's assumptions (``docs/judge.md``).
 
 Runs the novel-object protocol on the first ``--max-objects`` objects of each bundled class with
-a few planners, once with the default judge and once per changed assumption:
+a few planners, once with the default judge and once per changed assumption, **one at a time**
+(every other field keeps its default):
 
-- lip conformance ``lip_conform_m``: 0.5 mm and 3 mm (default 1 mm);
-- transport acceleration ``transport_accel_m_s2``: 1 and 5 m/s^2 (default 3);
-- peel capacity: ``peel_factor`` and ``vacuum_pressure_pa`` halved, and doubled (the pressure
-  capped at one atmosphere, 101.3 kPa, i.e. x1.45);
-- execution noise: 0 and 2x the default.
+- peel capacity ``peel_factor`` (eta): x0.5 and x2 (default 1);
+- vacuum ``vacuum_pressure_pa``: 50 and 90 kPa (default 70 kPa). It sets the lip's normal force
+  ``p A`` (8.8 and 15.9 N, default 12.4 N) and so peel, shear and twist; the pull-off limit is
+  ``min(p A, payload g)``, 8.8 N in all three;
+- lip compliance ``lip_conform_m``: 0.15 and 0.6 mm (default 0.3 mm);
+- bellow stiffness ``bellow_tilt_stiffness_nm_rad``: 0.03 and 0.3 N m/rad (default 0.1), and
+  the rigid weld (``attachment="rigid"``) as the stiff extreme;
+- transport acceleration ``transport_accel_m_s2``: 1 and 5 m/s^2 (default 3).
 
-Every run uses the same seed, so the same scenes and images; only the judge (or the execution
-noise) changes. Prints a table of success per planner and class, writes it as JSON, and draws
-one panel per class with one line per planner over the ranges::
+Every run uses the same seed, so the same scenes and images; only the judge changes. Prints a
+table of success per planner and class, writes it as JSON, and draws one panel per class with
+one line per planner over the ranges::
 
-    python scripts/judge_sensitivity.py --json docs/judge_sensitivity.json \
-        --plot docs/judge_sensitivity.png
+    python scripts/judge_sensitivity.py --workers 2 --max-objects 12 \
+        --json docs/judge_sensitivity.json --plot docs/judge_sensitivity.png
 """
 
 from __future__ import annotations
@@ -27,7 +31,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from evaluation.config import EvaluationConfig, ExecutionNoise  # noqa: E402
+from evaluation.config import EvaluationConfig  # noqa: E402
 from evaluation.runner import run_evaluation  # noqa: E402
 from evaluation.sim import JudgeConfig  # noqa: E402
 
@@ -44,14 +48,17 @@ def variants() -> list[tuple[str, str, dict]]:
 
     return [
         ("default", "default", {}),
-        ("lip conformance", "0.5 mm", with_tool(lip_conform_m=0.0005)),
-        ("lip conformance", "3 mm", with_tool(lip_conform_m=0.003)),
+        ("peel capacity", "x0.5", with_tool(peel_factor=0.5)),
+        ("peel capacity", "x2", with_tool(peel_factor=2.0)),
+        ("vacuum", "50 kPa", with_tool(vacuum_pressure_pa=50_000.0)),
+        ("vacuum", "90 kPa", with_tool(vacuum_pressure_pa=90_000.0)),
+        ("lip compliance", "0.15 mm", with_tool(lip_conform_m=0.00015)),
+        ("lip compliance", "0.6 mm", with_tool(lip_conform_m=0.0006)),
+        ("bellow stiffness", "0.03 N m/rad", with_tool(bellow_tilt_stiffness_nm_rad=0.03)),
+        ("bellow stiffness", "0.3 N m/rad", with_tool(bellow_tilt_stiffness_nm_rad=0.3)),
+        ("bellow stiffness", "rigid", {"judge": judge.replace(attachment="rigid")}),
         ("transport accel.", "1 m/s2", {"judge": judge.replace(transport_accel_m_s2=1.0)}),
         ("transport accel.", "5 m/s2", {"judge": judge.replace(transport_accel_m_s2=5.0)}),
-        ("peel capacity", "x0.5", with_tool(peel_factor=0.5, vacuum_pressure_pa=35_000.0)),
-        ("peel capacity", "x2 (1 atm)", with_tool(peel_factor=2.0, vacuum_pressure_pa=101_325.0)),
-        ("execution noise", "0", {"execution_noise": ExecutionNoise().scaled(0.0)}),
-        ("execution noise", "2x", {"execution_noise": ExecutionNoise().scaled(2.0)}),
     ]
 
 
@@ -60,7 +67,7 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--planners", default="centroid,planarity_centroid,robust_wrench_resistance"
     )
-    parser.add_argument("--max-objects", type=int, default=8)
+    parser.add_argument("--max-objects", type=int, default=12)
     parser.add_argument("--trials", type=int, default=2)
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--json", type=Path, default=None)
@@ -89,9 +96,12 @@ def main(argv=None) -> int:
         summary = "  ".join(f"{p}/{c[:3]} {v:.2f}" for (p, c), v in latest.items())
         print(f"{group:17s} {label:11s} {summary}", flush=True)
     if args.json:
-        args.json.write_text(json.dumps({"settings": vars(args) | {"json": str(args.json),
-                                         "plot": str(args.plot)}, "rows": rows}, indent=1)
-                             + "\n")  # fmt: skip
+        command = "python scripts/judge_sensitivity.py " + " ".join(
+            sys.argv[1:] if argv is None else argv
+        )
+        args.json.write_text(json.dumps({"command": command, "settings": vars(args) | {
+                                         "json": str(args.json), "plot": str(args.plot)},
+                                         "rows": rows}, indent=1) + "\n")  # fmt: skip
     if args.plot:
         plot(rows, planner_names, args.plot)
     return 0

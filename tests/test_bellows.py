@@ -22,7 +22,11 @@ from evaluation.sim import (  # noqa: E402
     run_trial,
     simulate_trial,
 )
-from evaluation.sim.tool import compute_bellow_torque, compute_rim_roughness  # noqa: E402
+from evaluation.sim.tool import (  # noqa: E402
+    compute_bellow_torque,
+    compute_rim_roughness,
+    compute_rotation_vector,
+)
 from suctionkit.geometry import compute_frames, make_transform  # noqa: E402
 from suctionkit.grasp import SuctionGrasps  # noqa: E402
 from suctionkit.mesh import create_box, create_object  # noqa: E402
@@ -217,7 +221,7 @@ def test_minimum_cylinder_radius_that_seals_is_9_1_mm():
 def test_bellow_torque_is_spring_damper_and_stop():
     tool = SuctionToolConfig()
     axis = np.array([0.0, 0.0, -1.0])
-    big = 1e6 * np.eye(3)  # so heavy that the implicit step changes nothing
+    big = 1e-6 * np.eye(3)  # the inverse inertia of a mass so heavy that the step changes nothing
     k, c = tool.bellow_tilt_stiffness_nm_rad, tool.bellow_damping_nms_rad
     tau, tilt = compute_bellow_torque(
         np.array([0.1, 0.0, 0.0]), np.array([0.0, 2.0, 0.0]), axis, big, 1e-9, tool
@@ -240,14 +244,26 @@ def test_bellow_torque_is_stable_for_a_tiny_inertia():
     decays."""
     tool = SuctionToolConfig()
     inertia = 3e-7 * np.eye(3)
+    inverse = np.linalg.inv(inertia)
     axis = np.array([0.0, 0.0, -1.0])
     dt = 1.0 / 240.0
     angle, omega = np.radians(25.0), 0.0
     for _ in range(200):
         tau, _ = compute_bellow_torque(
-            np.array([angle, 0.0, 0.0]), np.array([omega, 0.0, 0.0]), axis, inertia, dt, tool
+            np.array([angle, 0.0, 0.0]), np.array([omega, 0.0, 0.0]), axis, inverse, dt, tool
         )
         omega += dt * tau[0] / inertia[0, 0]
         angle += dt * omega
         assert abs(angle) < np.radians(26.0)
     assert abs(angle) < np.radians(tool.bellow_max_tilt_deg) + 0.02
+
+
+def test_rotation_vector_matches_scipy():
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(0)
+    for angle in (0.0, 1e-9, 1e-4, 0.3, 1.5, 3.0):
+        axis = rng.normal(size=3)
+        rotvec = angle * axis / np.linalg.norm(axis)
+        matrix = Rotation.from_rotvec(rotvec).as_matrix()
+        np.testing.assert_allclose(compute_rotation_vector(matrix), rotvec, atol=1e-9)

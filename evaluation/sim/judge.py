@@ -26,7 +26,6 @@ import logging
 from dataclasses import dataclass, field, fields
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from evaluation.sim.collision import compute_cylinder_min_z, compute_cylinder_penetration
 from evaluation.sim.tool import (
@@ -34,6 +33,7 @@ from evaluation.sim.tool import (
     compute_alignment,
     compute_bellow_torque,
     compute_lip_seal,
+    compute_rotation_vector,
     create_cup_pattern,
 )
 from evaluation.sim.world import SimWorld, WorldConfig, pose_to_pq, pq_to_pose
@@ -521,6 +521,10 @@ def simulate_trial(
         )
 
 
+_JUDGE_BLOCK = 16
+"""Steps simulated between vectorised checks of the cup's limits."""
+
+
 def _execute_lift(
     world: SimWorld,
     contact: np.ndarray,
@@ -565,62 +569,84 @@ def _execute_lift(
     )
     c.changeConstraint(cid, maxForce=config.constraint_max_force_n)
     R_inertial0 = T_world_inertial0[:3, :3]
-    lip_in_inertial = T_inertial_cup[:3, 3]
+    # Constant in the object's principal frame: the lip's frame, the lever from the centre of
+    # mass to the lip, and the inertia about the lip (so each step only rotates them).
+    lip_in_inertial = R_inertial0.T @ lip0
+    bellow_in_inertial = R_inertial0.T @ R_align  # tool frame -> bellow rotation, at attach
+    lever_in_inertial = T_inertial_cup[:3, 3]
     mass = world.mass.mass_kg
-    principal = np.diag(world.mass.principal_inertia)
+    lever_sq = float(lever_in_inertial @ lever_in_inertial)
+    inertia_in_inertial = np.diag(world.mass.principal_inertia) + mass * (
+        lever_sq * np.eye(3) - np.outer(lever_in_inertial, lever_in_inertial)
+    )
+    inertia_inverse_in_inertial = np.linalg.inv(inertia_in_inertial)
     dt = config.world.time_step_s
     path, phase_index = compute_tool_path(contact, config)
+    n = len(path)
     window = max(1, int(round(config.force_filter_s / dt)))
-    raw = np.zeros((len(path), 6))
-    trace_loads = np.zeros((len(path), 4))
-    trace_util = np.zeros((len(path), 4))
-    poses = np.zeros((len(path) if record_trace else 0, 4, 4))
+    raw = np.zeros((n, 6))
+    trace_loads = np.zeros((n, 4))
+    trace_util = np.zeros((n, 4))
+    poses = np.zeros((n if record_trace else 0, 4, 4))
     maxima = np.zeros(4)
-    end_phase, reason, mode, steps = "done", TrialReason.SUCCESS, "", len(path)
-    first_free = None
-    tilts = np.zeros(len(path))
-    gravity = np.array([0.0, 0.0, -GRAVITY_M_S2])
-    # Commanded acceleration of the lip centre during each step (second differences).
+    end_phase, reason, mode, steps = "done", TrialReason.SUCCESS, "", n
+    first_free = judged_from = None
+    next_judged = 0
+    tilts = np.zeros(n)
+    # Gravity and the commanded acceleration of the lip centre (second differences of the
+    # path), which act on the hanging mass during each step.
     padded = np.concatenate([[contact, contact], path])
     tool_accel = (padded[2:] - 2.0 * padded[1:-1] + padded[:-2]) / dt**2
-    for k in range(len(path)):
+    weight_less_inertia = mass * (np.array([0.0, 0.0, -GRAVITY_M_S2]) - tool_accel)
+    pivots = path.tolist()
+    max_force = config.constraint_max_force_n
+    # The client's methods, bound once (each lookup on a BulletClient builds a partial).
+    get_pose, get_velocity = c.getBasePositionAndOrientation, c.getBaseVelocity
+    to_matrix, apply_torque = c.getMatrixFromQuaternion, c.applyExternalTorque
+    change, step_simulation = c.changeConstraint, c.stepSimulation
+    constraint_state, contact_points = c.getConstraintState, c.getContactPoints
+    body, plane = world.object_id, world.plane_id
+    for k in range(n):
         if bellows:
-            pos, quat = c.getBasePositionAndOrientation(world.object_id)
-            R_inertial = pq_to_pose(pos, quat)[:3, :3]
-            R_rel = R_inertial @ R_inertial0.T
-            rotation = Rotation.from_matrix(R_rel @ R_align).as_rotvec()
-            lever = R_inertial @ lip_in_inertial  # centre of mass to the lip
-            inertia = R_inertial @ principal @ R_inertial.T + mass * (
-                np.dot(lever, lever) * np.eye(3) - np.outer(lever, lever)
+            _, quat = get_pose(body)
+            R = np.reshape(to_matrix(quat), (3, 3))
+            rotation = compute_rotation_vector(R @ bellow_in_inertial)
+            lever = R @ lever_in_inertial  # centre of mass to the lip
+            inertia_inverse = R @ inertia_inverse_in_inertial @ R.T
+            omega = np.asarray(get_velocity(body)[1])
+            f = weight_less_inertia[k]  # torque about the lip: (com - lip) x f
+            expected = np.array(
+                [
+                    f[1] * lever[2] - f[2] * lever[1],
+                    f[2] * lever[0] - f[0] * lever[2],
+                    f[0] * lever[1] - f[1] * lever[0],
+                ]
             )
-            omega = np.asarray(c.getBaseVelocity(world.object_id)[1])
-            # Gravity and the tool's acceleration act about the lip during the step.
-            expected = np.cross(-lever, mass * (gravity - tool_accel[k]))
-            torque, tilt = compute_bellow_torque(rotation, omega, axis, inertia, dt, tool, expected)
-            c.applyExternalTorque(world.object_id, -1, torque.tolist(), pybullet.WORLD_FRAME)
-            c.changeConstraint(
-                cid, jointChildPivot=path[k].tolist(), maxForce=config.constraint_max_force_n
+            torque, tilt = compute_bellow_torque(
+                rotation, omega, axis, inertia_inverse, dt, tool, expected
             )
-        else:
-            c.changeConstraint(
-                cid,
-                jointChildPivot=path[k].tolist(),
-                jointChildFrameOrientation=child_quat,
-                maxForce=config.constraint_max_force_n,
-            )
-        c.stepSimulation()
-        state = np.asarray(c.getConstraintState(cid), dtype=np.float64)
-        if bellows:
+            apply_torque(body, -1, torque.tolist(), pybullet.WORLD_FRAME)
+            change(cid, jointChildPivot=pivots[k], maxForce=max_force)
+            step_simulation()
             # A point-to-point constraint reports the force on the tool; the object feels its
             # negative. It carries no moment: the bellow's torque is the moment at the lip.
-            lip = R_rel @ lip0
-            raw[k, :3] = lip.T @ -state[:3]
+            lip = R @ lip_in_inertial
+            state = np.asarray(constraint_state(cid), dtype=np.float64)
+            raw[k, :3] = lip.T @ -state
             raw[k, 3:] = lip.T @ torque
             tilts[k] = tilt
         else:
+            change(
+                cid,
+                jointChildPivot=pivots[k],
+                jointChildFrameOrientation=child_quat,
+                maxForce=max_force,
+            )
+            step_simulation()
             # pybullet reports the force on the object along world axes and the torque about
             # the contact along the parent (cup) frame's axes; bring the force into the cup
             # frame.
+            state = np.asarray(constraint_state(cid), dtype=np.float64)
             raw[k, :3] = frame.T @ state[:3]
             raw[k, 3:] = state[3:]
         if record_trace:
@@ -628,26 +654,37 @@ def _execute_lift(
         if first_free is None:
             # While the table still supports the object, cup and table share its load in a
             # statically indeterminate way; the compliant bellow carries it only once the
-            # object hangs free, so loads are judged from lift-off on.
+            # object hangs free, so loads are judged from lift-off on, over full filter
+            # windows (no single-step release transients).
             # (Manifold points persist a few mm past separation; only pushing ones count.)
-            contacts = c.getContactPoints(world.object_id, world.plane_id)
+            contacts = contact_points(body, plane)
             if any(pt[9] > 0.0 for pt in contacts):
                 continue
             first_free = k
-        if k - first_free + 1 < window:
-            continue  # judge full filter windows only (no single-step release transients)
-        filtered = raw[k - window + 1 : k + 1].mean(axis=0, keepdims=True)
+            judged_from = next_judged = k + window - 1
+        # Judge in blocks of steps (vectorised); a drop found in a block ends the trial at
+        # its first overloaded step, and the few steps simulated past it are discarded.
+        if k < next_judged or ((k - judged_from + 1) % _JUDGE_BLOCK and k != n - 1):
+            continue
+        totals = np.concatenate([np.zeros((1, 6)), np.cumsum(raw[: k + 1], axis=0)])
+        rows = np.arange(next_judged, k + 1)
+        filtered = (totals[rows + 1] - totals[rows + 1 - window]) / window
         loads, utilisation = compute_cup_loads(filtered, tool)
-        maxima = np.maximum(maxima, loads[0])
-        trace_loads[k], trace_util[k] = loads[0], utilisation[0]
-        if np.any(utilisation[0] > 1.0):
-            phase = PHASES[phase_index[k]]
+        over = np.nonzero((utilisation > 1.0).any(axis=1))[0]
+        last = over[0] if over.size else len(rows) - 1
+        trace_loads[rows[: last + 1]] = loads[: last + 1]
+        trace_util[rows[: last + 1]] = utilisation[: last + 1]
+        maxima = np.maximum(maxima, loads[: last + 1].max(axis=0))
+        next_judged = k + 1
+        if over.size:
+            step = int(rows[last])
+            phase = PHASES[phase_index[step]]
             end_phase = phase
             reason = (
                 TrialReason.DROPPED_LIFTING if phase == "lift" else TrialReason.DROPPED_TRANSPORT
             )
-            mode = _name_failure(loads[0], utilisation[0], tool)
-            steps = k + 1
+            mode = _name_failure(loads[last], utilisation[last], tool)
+            steps = step + 1
             break
     c.removeConstraint(cid)
     if first_free is None:

@@ -9,6 +9,7 @@ vacuum pressure, the generator's payload and the lip's friction.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -273,14 +274,21 @@ def compute_rim_roughness(residual: np.ndarray, rim_xy: np.ndarray, order: int) 
         The residual less its smooth part. A saddle ``a cos(2 theta)`` leaves nothing at
         ``order >= 2``; a 1 mm step across the cup leaves about 0.45 mm at ``order = 3``.
     """
+    basis, pseudo_inverse = _fourier_basis(rim_xy.tobytes(), len(rim_xy), int(order))
+    return residual - (residual @ pseudo_inverse.T) @ basis.T
+
+
+@functools.lru_cache(maxsize=16)
+def _fourier_basis(rim_bytes: bytes, num_points: int, order: int):
+    """The rim's Fourier basis up to ``order`` and its pseudo-inverse (cached per pattern)."""
+    rim_xy = np.frombuffer(rim_bytes, dtype=np.float64).reshape(num_points, 2)
     theta = np.arctan2(rim_xy[:, 1], rim_xy[:, 0])
-    k = np.arange(1, int(order) + 1)
+    k = np.arange(1, order + 1)
     basis = np.concatenate(
         [np.ones((len(theta), 1)), np.cos(np.outer(theta, k)), np.sin(np.outer(theta, k))],
         axis=1,
     )
-    coefficients = residual @ np.linalg.pinv(basis).T
-    return residual - coefficients @ basis.T
+    return basis, np.linalg.pinv(basis)
 
 
 def compute_lip_seal(
@@ -407,11 +415,14 @@ def compute_lip_seal(
     )
 
 
+_EYE3 = np.eye(3)
+
+
 def compute_bellow_torque(
     rotation_vector: np.ndarray,
     angular_velocity: np.ndarray,
     axis: np.ndarray,
-    inertia: np.ndarray,
+    inertia_inverse: np.ndarray,
     dt_s: float,
     tool: SuctionToolConfig,
     external_torque: np.ndarray | None = None,
@@ -422,8 +433,8 @@ def compute_bellow_torque(
     ``bellow_tilt_stiffness_nm_rad`` across the cup axis and ``bellow_twist_stiffness_nm_rad``
     about it, damping ``bellow_damping_nms_rad``, and past ``bellow_max_tilt_deg`` a hard stop
     (``bellow_stop_stiffness_nm_rad``, ``bellow_stop_damping_nms_rad``) on the tilt. The
-    torque is integrated implicitly (backward Euler on the object's inertia about the lip), so
-    the stiff stop stays stable for light objects with a small inertia at any time step:
+    torque is integrated implicitly (backward Euler on the object's inertia M about the lip),
+    so the stiff stop stays stable for light objects with a small inertia at any time step:
 
     ``tau = -(I + dt R M^-1)^-1 (K phi + stop + R (omega + dt M^-1 tau_ext))``, ``R = dt K + C``,
 
@@ -439,8 +450,8 @@ def compute_bellow_torque(
         The object's angular velocity relative to the tool, world axes (rad/s).
     axis : (3,) float64
         Unit cup axis of the tool (world).
-    inertia : (3, 3) float64
-        The object's inertia tensor about the lip centre, world axes (kg m^2).
+    inertia_inverse : (3, 3) float64
+        Inverse of the object's inertia tensor about the lip centre, world axes (1/(kg m^2)).
     dt_s : float
     tool : SuctionToolConfig
     external_torque : (3,) float64, optional
@@ -462,31 +473,42 @@ def compute_bellow_torque(
     >>> round(float(tau[0]), 4), round(tilt, 3)  # a static spring: -k theta
     (-0.01, 0.1)
     """
-    axis = axis / np.linalg.norm(axis)
-    along = np.outer(axis, axis)
-    across = np.eye(3) - along
-    tilt_vec = across @ rotation_vector
-    tilt = float(np.linalg.norm(tilt_vec))
-    stiffness = (
-        tool.bellow_tilt_stiffness_nm_rad * across + tool.bellow_twist_stiffness_nm_rad * along
-    )
-    damping = tool.bellow_damping_nms_rad * np.eye(3)
-    spring = stiffness @ rotation_vector
+    k_tilt, k_twist = tool.bellow_tilt_stiffness_nm_rad, tool.bellow_twist_stiffness_nm_rad
+    twist = float(axis @ rotation_vector)
+    tilt_vec = rotation_vector - twist * axis
+    tilt = float(np.sqrt(tilt_vec @ tilt_vec))
+    spring = k_tilt * tilt_vec + (k_twist * twist) * axis
+    rate = (dt_s * k_tilt + tool.bellow_damping_nms_rad) * _EYE3 + (
+        dt_s * (k_twist - k_tilt)
+    ) * np.outer(axis, axis)
     limit = np.radians(tool.bellow_max_tilt_deg)
     if tilt > limit:
         u = tilt_vec / tilt
-        stop = np.outer(u, u)
-        spring = spring + tool.bellow_stop_stiffness_nm_rad * (tilt - limit) * u
-        stiffness = stiffness + tool.bellow_stop_stiffness_nm_rad * stop
-        damping = damping + tool.bellow_stop_damping_nms_rad * stop
-    rate = dt_s * stiffness + damping
-    inverse = np.linalg.inv(inertia)
+        k_stop = tool.bellow_stop_stiffness_nm_rad
+        spring = spring + (k_stop * (tilt - limit)) * u
+        rate = rate + (dt_s * k_stop + tool.bellow_stop_damping_nms_rad) * np.outer(u, u)
     predicted = angular_velocity
     if external_torque is not None:
-        predicted = predicted + dt_s * inverse @ external_torque
-    system = np.eye(3) + dt_s * rate @ inverse
+        predicted = predicted + dt_s * (inertia_inverse @ external_torque)
+    system = _EYE3 + dt_s * (rate @ inertia_inverse)
     torque = -np.linalg.solve(system, spring + rate @ predicted)
     return torque, tilt
+
+
+def compute_rotation_vector(rotation: np.ndarray) -> np.ndarray:
+    """The rotation vector (axis times angle) of a (3, 3) rotation by less than pi."""
+    cos = min(1.0, max(-1.0, 0.5 * (rotation[0, 0] + rotation[1, 1] + rotation[2, 2] - 1.0)))
+    angle = float(np.arccos(cos))
+    skew = np.array(
+        [
+            rotation[2, 1] - rotation[1, 2],
+            rotation[0, 2] - rotation[2, 0],
+            rotation[1, 0] - rotation[0, 1],
+        ]
+    )
+    if angle < 1e-7:
+        return 0.5 * skew
+    return skew * (angle / (2.0 * np.sin(angle)))
 
 
 def compute_alignment(a: np.ndarray, b: np.ndarray) -> np.ndarray:
