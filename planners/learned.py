@@ -6,11 +6,13 @@ fully convolutional form (Dex-Net 4.0 FC-GQ-CNN style).
     uniformly over qualifying object pixels (approach = inward image normal, within
     ``max_approach_angle_deg`` of the optical axis), then 3 iterations of: keep the top 25 % by
     GQ-CNN quality, fit a Gaussian mixture (scikit-learn, components = 40 % of the elite set,
-    covariance regulariser 0.01) to their pixels, draw 50 pixels from it (those that do not
-    qualify are dropped; the approach is the image normal at the drawn pixel). The plan's
-    candidates are the last iteration's grasps, and the best of them is chosen, as in the
-    authors' policy. Our GMM is fitted on the grasp pixel ``(u, v)``; the approach and depth
-    follow from the image there.
+    covariance regulariser 0.01) to their pixels, standardised by the elite set's mean and
+    standard deviation as the authors fit it, draw 50 pixels from it and map them back (those
+    off the image or off the qualifying object pixels, the authors' segmask filter, are
+    dropped; the approach is the image normal at the drawn pixel). The plan's candidates are
+    the last iteration's grasps, and the best of them is chosen, as in the authors' policy.
+    Our GMM is fitted on the grasp pixel ``(u, v)``; the approach and depth follow from the
+    image there.
 ``fc_gqcnn``
     One pass of the fully convolutional network per rotation bin scores every window of the
     object's crop at thumbnail resolution; each candidate (every ``grid_px``-th qualifying
@@ -200,6 +202,17 @@ def network_inputs(
     return thumbs, pose_inputs_of(at, pose_inputs, centroid)
 
 
+def standardize_features(features: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mean (D,) and standard deviation (D,) of (N, D) features, as the CEM standardises them.
+
+    A feature that does not vary (a single elite, or elites on one row) gets a standard
+    deviation of 1, so that standardising leaves it centred and finite.
+    """
+    mean = features.mean(axis=0)
+    std = features.std(axis=0)
+    return mean, np.where(std > 0, std, 1.0)
+
+
 def predict_qualities(model, thumbs: np.ndarray, poses: np.ndarray) -> np.ndarray:
     """Success probabilities (N,) float64, in batches of :data:`BATCH`."""
     import torch
@@ -286,7 +299,11 @@ class GQCNNPlanner(LearnedPlanner):
     gmm_component_frac : float
         Mixture components as a fraction of the elite set (authors: 0.4).
     gmm_reg_covar : float
-        Covariance regulariser in px^2 (authors: 0.01).
+        Covariance regulariser added to each component's diagonal (authors: 0.01). The mixture
+        is fitted to the elite pixels standardised per coordinate (minus their mean, over their
+        standard deviation), as in the authors' policy, so this is in units of the elite set's
+        variance, not px^2: 0.01 keeps a component at least a tenth of the elite spread wide,
+        where a pixel-space fit collapses the last draws onto 3-5 pixels.
     max_approach_angle_deg : float
         Largest angle between approach and optical axis (the dataset's limit).
     margin_px : int
@@ -345,6 +362,10 @@ class GQCNNPlanner(LearnedPlanner):
         pick = rng.choice(len(ok_rows), size=n, replace=False)
         rows, cols = ok_rows[pick], ok_cols[pick]
         grasps = grasps_at_pixels(obs, context, rows, cols)
+        # Each grasp's feature is its drawn (u, v) in the window, kept below the pixel (as the
+        # authors keep a grasp's centre); the grasp itself sits on the nearest pixel. Refitting
+        # on rounded pixels would stack exact duplicates and shrink the components each turn.
+        positions = np.stack([cols, rows], axis=1).astype(np.float64)
         h, w = context.ok.shape
         for _ in range(int(self.num_iters)):
             thumbs, poses = network_inputs(
@@ -353,9 +374,12 @@ class GQCNNPlanner(LearnedPlanner):
             q = predict_qualities(model, thumbs, poses)
             num_elite = max(1, int(np.ceil(self.gmm_refit_p * len(q))))
             elite = np.argsort(-q, kind="stable")[:num_elite]
-            features = np.stack([cols[elite], rows[elite]], axis=1).astype(np.float64)
+            features = positions[elite]
             distinct = len(np.unique(features, axis=0))
             k = max(1, min(int(np.ceil(self.gmm_component_frac * num_elite)), distinct))
+            # The authors standardise the elite features before the fit, so the regulariser is
+            # in units of the elite spread; they sample there and map the draws back.
+            mean, std = standardize_features(features)
             gmm = GaussianMixture(
                 n_components=k,
                 reg_covar=self.gmm_reg_covar,
@@ -364,19 +388,19 @@ class GQCNNPlanner(LearnedPlanner):
             # One BLAS thread: the fit is hundreds of 2 x 2 solves, which threads only slow.
             with threadpool_limits(1), warnings.catch_warnings():
                 warnings.simplefilter("ignore", ConvergenceWarning)
-                gmm.fit(features)
+                gmm.fit((features - mean) / std)
                 drawn, _ = gmm.sample(int(self.num_gmm_samples))
+            drawn = drawn * std + mean
             c = np.rint(drawn[:, 0]).astype(np.int64)
             r = np.rint(drawn[:, 1]).astype(np.int64)
             inside = (r >= 0) & (r < h) & (c >= 0) & (c < w)
-            r, c = r[inside], c[inside]
+            r, c, drawn = r[inside], c[inside], drawn[inside]
             keep = context.ok[r, c]
             if not keep.any():
                 log.debug("%s: no drawn pixel qualifies; keeping the elite set", self._label())
-                rows, cols = rows[elite], cols[elite]
                 grasps = grasps[elite]
                 break
-            rows, cols = r[keep], c[keep]
+            rows, cols, positions = r[keep], c[keep], drawn[keep]
             grasps = grasps_at_pixels(obs, context, rows, cols)
         return grasps
 
@@ -436,7 +460,8 @@ class FCGQCNNPlanner(LearnedPlanner):
     Parameters
     ----------
     weights : path, optional
-        Checkpoint of a valid-padded architecture (the default ``gqcnn-cpu``); None: the shipped
+        Checkpoint of a valid-padded architecture (such as the default ``gqcnn-cpu-of``,
+        :data:`suctionkit.learn.networks.DEFAULT_ARCHITECTURE`); None: the shipped
         ``gqcnn-dn3``.
     num_angles : int
         Rotation bins of the approach's image direction (one dense pass each).

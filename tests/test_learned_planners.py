@@ -242,3 +242,24 @@ def test_shipped_models_load_and_their_cards_are_consistent(name):
     assert card["label"]["threshold"] == 0.2
     norm = card["normalization"]
     assert float(model.image_std) == pytest.approx(norm["image_std"])
+
+
+
+def test_cem_final_samples_stay_spread_over_distinct_pixels(random_weights, obs):
+    """The mixture is fitted in the elite set's standardised space, as the authors fit it, so
+    the regulariser 0.01 is a hundredth of the elite variance, not 0.01 px^2: the last
+    iteration's 50 draws land on many pixels, not the 2-5 that a pixel-space fit collapses to
+    (measured on this scene, seeds 3-10: 5, 3, 4, 2, 5, 2, 3, 4 before; 21, 14, 8, 16, 14, 6,
+    22, 9 after). A single run may converge tightly on its own, so the median is checked."""
+    p = GQCNNPlanner(weights=random_weights)
+    context = p._prepare(obs)
+    v0, _, u0, _ = context.window
+    counts = []
+    for seed in range(3, 11):
+        plan = p.plan(obs, rng=seed)
+        camera = obs.to_frame(plan.candidates, "camera")
+        pixels = np.rint(obs.intrinsics.project(camera.points)).astype(int)
+        counts.append(len(np.unique(pixels, axis=0)))
+        # Every candidate lies on a qualifying object pixel (the authors' segmask filter).
+        assert context.ok[pixels[:, 1] - v0, pixels[:, 0] - u0].all()
+    assert np.median(counts) >= 8, f"distinct pixels of the last 50 draws per seed: {counts}"
