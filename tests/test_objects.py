@@ -216,25 +216,53 @@ def test_seed_0_rebuilds_every_bundled_file_byte_for_byte(tmp_path):
         assert (tmp_path / rel).read_bytes() == (DEFAULT_ROOT / rel).read_bytes(), rel
 
 
-def test_variants_are_new_objects_of_the_bundled_families():
+def test_training_recipes_are_deterministic_and_of_the_training_families():
+    from suctionkit.objects.novel import FAMILIES
+
     bundled = {r.name: r for r in gen.build_recipes(np.random.default_rng(0))}
-    a = gen.build_variant_recipes(seed=7, count=6)
-    again = gen.build_variant_recipes(seed=7, count=6)
+    a = gen.build_training_recipes(seed=7, count=6)
+    again = gen.build_training_recipes(seed=7, count=6)
     assert [(r.name, r.params) for r in a] == [(r.name, r.params) for r in again]
     assert [r.object_class for r in a] == ["basic", "typical", "adversarial"] * 2
     assert len({r.name for r in a}) == 6
+    bundled_generators = {r.generator for r in bundled.values()}
     for r in a:
-        family = bundled[r.name.rsplit("_s7_", 1)[0]]
-        assert r.generator == family.generator
-        assert r.params != family.params  # distinct from the bundled object
-    b = gen.build_variant_recipes(seed=8, count=3)
+        family = r.name.rsplit("_s7_", 1)[0]
+        assert (family, r.generator) in {(f, g) for f, g, _ in FAMILIES[r.object_class]}
+        assert r.generator not in bundled_generators and family not in bundled
+    b = gen.build_training_recipes(seed=8, count=3)
     assert [r.params for r in a[:3]] != [r.params for r in b]
-    only = gen.build_variant_recipes(seed=7, count=3, classes=["adversarial"])
+    only = gen.build_training_recipes(seed=7, count=3, classes=["adversarial"])
     assert {r.object_class for r in only} == {"adversarial"}
     with pytest.raises(ValueError, match="did you mean 'typical'"):
-        gen.build_variant_recipes(seed=7, count=3, classes=["typcal"])
+        gen.build_training_recipes(seed=7, count=3, classes=["typcal"])
     with pytest.raises(ValueError, match="count=0"):
-        gen.build_variant_recipes(seed=7, count=0)
+        gen.build_training_recipes(seed=7, count=0)
+
+
+@pytest.mark.parametrize(
+    "cls,family",
+    [(c, f[0]) for c in ("basic", "typical", "adversarial")
+     for f in __import__("suctionkit.objects.novel", fromlist=["FAMILIES"]).FAMILIES[c]],
+)  # fmt: skip
+def test_every_training_family_draws_closed_graspable_objects(cls, family):
+    """Three draws of each family build closed volumes within the limits (a failing draw is
+    redrawn by the catalogue; here none may fail three times in a row)."""
+    from suctionkit.objects.novel import FAMILIES
+
+    _, generator, draw = next(f for f in FAMILIES[cls] if f[0] == family)
+    rng = np.random.default_rng(11)
+    built = 0
+    for _ in range(6):
+        params, density = draw(rng)
+        recipe = ObjectRecipe(family, cls, generator, params, density)
+        try:
+            gen.check_object(gen.create_mesh(generator, params), recipe)
+        except MeshError as exc:
+            assert "mass" in str(exc) or "extent" in str(exc), exc  # only size limits refuse
+            continue
+        built += 1
+    assert built >= 3
 
 
 def test_generated_variants_load_within_the_limits(tmp_path):

@@ -41,12 +41,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "generate",
         help="write an object set: the bundled one (seed 0), or --count new objects",
         description="Without --count: the bundled objects (seed 0 rebuilds fixtures/objects "
-        "byte for byte). With --count: new objects of the same families, distinct from the "
-        "bundled ones, for training and validation.",
+        "byte for byte). With --count: new objects of the training families "
+        "(suctionkit.objects.novel), none of which is in the bundled test set, for training "
+        "and validation.",
     )
     gen.add_argument("--seed", type=int, default=0, help="seed of the parameter draws (0)")
     gen.add_argument("--count", type=positive_int, default=None, metavar="N",
-                     help="generate N new objects of the bundled families")  # fmt: skip
+                     help="generate N new objects of the training families")  # fmt: skip
     gen.add_argument("--classes", type=_names, default=OBJECT_CLASSES, metavar="A,B",
                      help=f"with --count: classes to draw from, in turn "
                      f"(default {','.join(OBJECT_CLASSES)})")  # fmt: skip
@@ -106,7 +107,8 @@ def _generate(args) -> int:
         from suctionkit.objects.contact_sheet import save_contact_sheet
 
         classes = {e["name"]: e["class"] for e in manifest["objects"]}
-        save_contact_sheet(objects, classes, args.contact_sheet)
+        title = None if args.count is None else f"suctionkit training objects, seed {args.seed}"
+        save_contact_sheet(objects, classes, args.contact_sheet, title=title)
         print(f"wrote contact sheet {args.contact_sheet}")
     return 0
 

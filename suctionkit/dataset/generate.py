@@ -91,9 +91,10 @@ LABEL_THRESHOLD = 0.2
 """Default binary label: seal and robust wrench resistance > 0.2.
 
 The paper's text thresholds at 0.5; the authors' released GQCNN-3.0 training configuration uses
-0.2. Our RWR cannot exceed about 0.8 even on a flat face (the 0.1 rad approach perturbations tilt
-the cup towards its ~14 degree seal limit), so 0.5 sits in the upper half of what is attainable
-and discards grasps that seal in most samples. The choice is made from the label distribution
+0.2. Measured on the ``dexnet3`` preset, the RWR of sealed grasps is bimodal: most fail almost
+every perturbed sample (RWR < 0.1) and above 0.2 the distribution is flat up to 1.0, so 0.2 sits
+in the trough between the modes, while 0.5 turns grasps that hold in 3-5 of 10 perturbed
+samples into negatives. The choice is made from the label distribution
 measured on the ``dexnet3`` preset's training objects (its card's histogram; chosen in the run
 recorded in ``docs/dataset.md``), never on test objects. It is stored in ``config.json`` as a
 training-time default; the continuous value is always stored.

@@ -21,6 +21,9 @@ validation objects, so a model's object-wise figure is measured on objects it ne
     objects): 160 training objects (seed 3) and 40 validation objects (seed 4), 150 grasps, 3
     stable poses, 5 images per pose.
 
+Generated objects come from the training families of :mod:`suctionkit.objects.novel`, none of
+which the test set holds (before issue 16 they were scaled copies of the test families).
+
 Sizes were chosen so that generation takes minutes and a model trains within the hour on two
 CPU cores (issue 12); the paper's Dex-Net 3.0 is larger (2.8 M datapoints, 1,500 objects).
 """

@@ -8,7 +8,8 @@ live in the core. Modules:
 ``primitives``     boxes, cylinders, revolutions, extrusions, height fields, booleans
 ``basic``, ``typical``, ``adversarial``   each class's generator functions and bundled recipes
 ``recipes``        what a recipe is, materials, graspable limits
-``catalog``        every generator by name, the bundled recipes, new variants for training
+``catalog``        every generator by name, the bundled recipes, training recipes
+``novel``          the training families (none of them in the test set)
 ``writing``        OBJ and manifest text, :func:`generate_objects`
 ``contact_sheet``  a PNG of a set
 ``spec``           :class:`ObjectSpec`, :class:`ObjectSet`, cached loading
@@ -35,7 +36,7 @@ _EXPORTS = {
     "load_pybullet_objects": "suctionkit.objects.pybullet",
     "generate_objects": "suctionkit.objects.writing",
     "build_recipes": "suctionkit.objects.catalog",
-    "build_variant_recipes": "suctionkit.objects.catalog",
+    "build_training_recipes": "suctionkit.objects.catalog",
     "create_mesh": "suctionkit.objects.catalog",
     "GENERATORS": "suctionkit.objects.catalog",
 }

@@ -1,42 +1,43 @@
 """The catalogue of object families: every generator by name, the bundled recipes (seed 0),
-and new objects of the same families for training and validation.
+and new objects of other families for training and validation.
 
 ``build_recipes(default_rng(0))`` lists the bundled objects of ``fixtures/objects`` (the test
-set). :func:`build_variant_recipes` draws new objects of the same families with other seeds,
-distinct from the bundled ones, for dataset generation and tuning.
+set). :func:`build_training_recipes` draws new objects from the training families of
+:mod:`suctionkit.objects.novel`, none of which the test set holds, for dataset generation and
+tuning.
 """
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from suctionkit.errors import ConfigError, MeshError, did_you_mean
-from suctionkit.objects import adversarial, basic, typical
+from suctionkit.objects import adversarial, basic, novel, typical
 from suctionkit.objects.classes import OBJECT_CLASSES
 from suctionkit.objects.primitives import trimesh_module
 from suctionkit.objects.recipes import LIMITS, Limits, ObjectRecipe, mm
 
 GENERATOR_VERSION = "1.0"
 """Bumped whenever a generator function or the recipe list changes the written meshes."""
+TRAINING_FAMILIES_VERSION = "2.0"
+"""Version of the training families (:mod:`suctionkit.objects.novel`), recorded in generated
+manifests as ``training_families_version``; bumped whenever they change the written meshes.
+1.0 was the scaled copies of the bundled families, withdrawn: they copied the test set."""
 
 GENERATORS: dict[str, Callable] = {
-    f.__name__: f for module in (basic, typical, adversarial) for f in module.GENERATORS
+    f.__name__: f for module in (basic, typical, adversarial, novel) for f in module.GENERATORS
 }
 """Generator functions by name, as recorded in the manifest's ``generator`` field."""
 
 BASIC_JITTER = (0.92, 1.08)
 """Range of the factor the Basic solids' dimensions are jittered by in the bundled recipes."""
-VARIANT_SCALE = (0.8, 1.2)
-"""Range of the uniform scale of a variant (every length of a recipe, so shapes stay valid)."""
-VARIANT_MIN_SCALE_CHANGE = 0.03
-"""A variant's scale differs from 1 by at least this, so no variant repeats a bundled object."""
 VARIANT_DENSITY = (0.85, 1.15)
-"""Range of the factor a variant's density (or mass) is multiplied by."""
+"""Range of the factor a training object's drawn density is multiplied by."""
 VARIANT_ATTEMPTS = 20
-"""Draws tried per variant before its family is reported as unable to fit the limits."""
+"""Draws tried per training object before its family is reported as unable to fit the
+limits."""
 
 
 def build_recipes(rng: np.random.Generator) -> list[ObjectRecipe]:
@@ -69,46 +70,27 @@ def build_recipes(rng: np.random.Generator) -> list[ObjectRecipe]:
     return recipes
 
 
-def _scale_lengths(params: dict, scale: float, rng: np.random.Generator) -> dict:
-    """A copy of generator parameters with every length (``*_m``) scaled and seeds redrawn."""
-    out = copy.deepcopy(params)
-    for key, value in params.items():
-        if key.endswith("_m") or key == "profile_rz" or key == "blocks":
-            out[key] = _scale_nested(value, scale)
-        elif key == "seed":
-            out[key] = int(rng.integers(2**31))
-    return out
-
-
-def _scale_nested(value, scale: float):
-    if isinstance(value, dict):
-        return {k: _scale_nested(v, scale) if k.endswith("_m") else v for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_scale_nested(v, scale) for v in value]
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        return round(float(value) * scale, 5)
-    return value
-
-
-def build_variant_recipes(
+def build_training_recipes(
     seed: int,
     count: int,
     classes: Sequence[str] = OBJECT_CLASSES,
     limits: Limits = LIMITS,
 ) -> list[ObjectRecipe]:
-    """New objects of the bundled families, distinct from the bundled ones.
+    """New objects for training and validation, from families the test set does not hold.
 
-    Variant ``i`` takes the family (generator and parameters) of a bundled recipe of the chosen
-    classes, in turn, and scales all its lengths by one factor in :data:`VARIANT_SCALE` (at
-    least :data:`VARIANT_MIN_SCALE_CHANGE` away from 1), multiplies its density or mass by a
-    factor in :data:`VARIANT_DENSITY` and redraws the seeds of random surfaces. A draw whose
-    mesh falls outside ``limits`` is drawn again (at most :data:`VARIANT_ATTEMPTS` times).
+    Object ``i`` belongs to class ``classes[i % len(classes)]`` and to the next family of that
+    class (:data:`suctionkit.objects.novel.FAMILIES`, visited in a seeded order, in turn); its
+    parameters and density are drawn by the family's draw function, and its density (or mass)
+    is then multiplied by a factor in :data:`VARIANT_DENSITY`. A draw whose mesh falls outside
+    ``limits`` is drawn again (at most :data:`VARIANT_ATTEMPTS` times). No family is one of
+    the bundled (test) objects', so no object is a scaled or reseeded copy of a test object
+    (``tests/test_objects.py`` checks it with scale-invariant shape descriptors).
 
     Parameters
     ----------
     seed : int
-        Seeds every draw; the same seed gives the same recipes. Use seeds other than 0 (the
-        bundled test set) for training and validation objects.
+        Seeds every draw; the same seed gives the same recipes. The presets use seeds other
+        than 0 (the bundled test set's seed), one per role.
     count : int
         Number of objects, spread over the classes in turn.
     classes : sequence of str
@@ -118,7 +100,7 @@ def build_variant_recipes(
     Returns
     -------
     list of ObjectRecipe
-        Named ``<family object>_s<seed>_<i>`` (e.g. ``mug_s7_0003``), unique.
+        Named ``<family>_s<seed>_<i>`` (e.g. ``superquadric_s7_0002``), unique.
 
     Raises
     ------
@@ -127,6 +109,8 @@ def build_variant_recipes(
     MeshError
         A family could not be drawn within ``limits``.
     """
+    from suctionkit.objects.novel import FAMILIES
+
     if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
         raise ConfigError(f"count={count!r} must be a positive integer")
     classes = list(dict.fromkeys(classes))
@@ -136,36 +120,26 @@ def build_variant_recipes(
                 f"class {cls!r} is unknown{did_you_mean(cls, OBJECT_CLASSES)} "
                 f"(known: {list(OBJECT_CLASSES)})"
             )
-    rng = np.random.default_rng([int(seed), 1])  # stream 1: never the bundled (seed 0) draws
-    families = {
-        cls: [r for r in build_recipes(np.random.default_rng(seed)) if r.object_class == cls]
-        for cls in classes
-    }
-    order = {cls: rng.permutation(len(families[cls])) for cls in classes}
+    # Stream 2: neither the bundled (seed 0) draws nor the former scaled-variant stream 1.
+    rng = np.random.default_rng([int(seed), 2])
+    order = {cls: rng.permutation(len(FAMILIES[cls])) for cls in classes}
     recipes = []
     for i in range(int(count)):
         cls = classes[i % len(classes)]
         j = i // len(classes)
-        base = families[cls][order[cls][j % len(families[cls])]]
-        recipes.append(_draw_variant(base, f"{base.name}_s{seed}_{i:04d}", rng, limits))
+        family, generator, draw = FAMILIES[cls][order[cls][j % len(FAMILIES[cls])]]
+        recipes.append(
+            _draw_recipe(f"{family}_s{seed}_{i:04d}", cls, generator, draw, rng, limits)
+        )
     return recipes
 
 
-def _draw_variant(base: ObjectRecipe, name: str, rng, limits: Limits) -> ObjectRecipe:
+def _draw_recipe(name, cls, generator, draw, rng, limits: Limits) -> ObjectRecipe:
     reasons = []
     for _ in range(VARIANT_ATTEMPTS):
-        scale = 1.0
-        while abs(scale - 1.0) < VARIANT_MIN_SCALE_CHANGE:
-            scale = float(rng.uniform(*VARIANT_SCALE))
+        params, density = draw(rng)
         factor = float(rng.uniform(*VARIANT_DENSITY))
-        recipe = ObjectRecipe(
-            name,
-            base.object_class,
-            base.generator,
-            _scale_lengths(base.params, scale, rng),
-            None if base.density_kg_m3 is None else round(base.density_kg_m3 * factor, 1),
-            None if base.mass_kg is None else round(base.mass_kg * factor * scale**3, 4),
-        )
+        recipe = ObjectRecipe(name, cls, generator, params, round(density * factor, 1))
         try:
             check_object(create_mesh(recipe.generator, recipe.params), recipe, limits)
         except (MeshError, ValueError) as exc:
@@ -173,7 +147,7 @@ def _draw_variant(base: ObjectRecipe, name: str, rng, limits: Limits) -> ObjectR
             continue
         return recipe
     raise MeshError(
-        f"{name}: no draw of family {base.name!r} fits the limits in {VARIANT_ATTEMPTS} "
+        f"{name}: no draw of family {generator!r} fits the limits in {VARIANT_ATTEMPTS} "
         f"attempts (last: {reasons[-1]})"
     )
 

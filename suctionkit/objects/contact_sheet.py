@@ -13,7 +13,9 @@ CLASS_COLOURS = {
 }
 
 
-def save_contact_sheet(objects, classes, path: str | Path, columns: int = 8) -> None:
+def save_contact_sheet(
+    objects, classes, path: str | Path, columns: int = 8, title: str | None = None
+) -> None:
     """Draw every object in its most probable resting pose as a shaded thumbnail grid.
 
     Parameters
@@ -23,6 +25,10 @@ def save_contact_sheet(objects, classes, path: str | Path, columns: int = 8) -> 
         Class of each object (sets the colour).
     path : str or Path
         PNG to write.
+    columns : int
+        Thumbnails per row.
+    title : str, optional
+        Heading; by default it names the bundled objects.
     """
     import matplotlib
 
@@ -72,7 +78,8 @@ def save_contact_sheet(objects, classes, path: str | Path, columns: int = 8) -> 
             color=colour * 0.7,
         )
     fig.suptitle(
-        "suctionkit bundled objects: basic (blue), typical (green), adversarial (orange)",
+        (title or "suctionkit bundled objects")
+        + ": basic (blue), typical (green), adversarial (orange)",
         fontsize=12,
     )
     fig.tight_layout(rect=(0, 0, 1, 0.98))

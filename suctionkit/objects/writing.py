@@ -1,7 +1,8 @@
 """Writing object sets: deterministic OBJ text, the manifest, and :func:`generate_objects`.
 
 ``suctionkit objects generate`` (seed 0) rebuilds the bundled sets in ``fixtures/objects``;
-``--seed S --count N`` writes new objects of the same families for training and validation.
+``--seed S --count N`` writes new objects of the training families
+(:mod:`suctionkit.objects.novel`, none of them in the test set) for training and validation.
 A mesh that is not a closed, outward-oriented volume, that is too large or too finely
 tessellated, or whose mass or size is outside the graspable range is refused (nothing is written
 for it and generation fails).
@@ -22,8 +23,9 @@ import numpy as np
 from suctionkit.errors import MeshError, did_you_mean
 from suctionkit.objects.catalog import (
     GENERATOR_VERSION,
+    TRAINING_FAMILIES_VERSION,
     build_recipes,
-    build_variant_recipes,
+    build_training_recipes,
     check_object,
     create_mesh,
 )
@@ -73,9 +75,9 @@ def generate_objects(
     """Build, check and write objects and their manifest.
 
     Without ``count``: the bundled objects, whose parameters ``seed`` draws (seed 0 rebuilds
-    ``fixtures/objects`` byte for byte). With ``count``: that many new objects of the same
-    families drawn by :func:`~suctionkit.objects.catalog.build_variant_recipes`, distinct from
-    the bundled ones (for training and validation; use a seed other than 0).
+    ``fixtures/objects`` byte for byte). With ``count``: that many new objects of the training
+    families, drawn by :func:`~suctionkit.objects.catalog.build_training_recipes`; none of
+    their families is in the bundled test set (for training and validation).
 
     Parameters
     ----------
@@ -109,10 +111,10 @@ def generate_objects(
         recipes = build_recipes(np.random.default_rng(seed))
         description = "suctionkit bundled object sets (paper Sec. VII-A classes)"
     else:
-        recipes = build_variant_recipes(seed, count, classes, limits)
+        recipes = build_training_recipes(seed, count, classes, limits)
         description = (
-            f"suctionkit generated objects: {count} new objects of the bundled families "
-            f"({', '.join(dict.fromkeys(classes))}), seed {seed}"
+            f"suctionkit generated objects: {count} new objects of the training families, "
+            f"none in the test set ({', '.join(dict.fromkeys(classes))}), seed {seed}"
         )
     if names is not None:
         unknown = sorted(set(names) - {r.name for r in recipes})
@@ -147,6 +149,7 @@ def generate_objects(
         "generator": GENERATOR_COMMAND,
         "generator_version": GENERATOR_VERSION,
         "seed": int(seed),
+        **({} if count is None else {"training_families_version": TRAINING_FAMILIES_VERSION}),
         "units": "m",
         "frame": "origin at the centre of mass (uniform density volume centroid)",
         "objects": entries,
