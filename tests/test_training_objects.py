@@ -105,7 +105,7 @@ def test_no_generated_object_is_of_a_test_family(generated):
 
 def test_no_generated_object_is_a_scaled_copy_of_a_test_mesh(generated, test_descriptors):
     copies = {}
-    for seed, (manifest, objects) in generated.items():
+    for seed, (_, objects) in generated.items():
         for name, obj in objects.items():
             found = copy_of(shape_descriptor(obj.trimesh), test_descriptors)
             if found:
