@@ -32,7 +32,7 @@ from suctionkit.learn.networks import count_macs, count_parameters  # noqa: E402
 torch.set_num_threads(1)
 
 
-def make_tiny_dataset(root, n=600, seed=0, per_file=100):
+def make_tiny_dataset(root, n=600, seed=0, per_file=100, noise=None):
     """Planar thumbnails; a depth step through the grasp column makes a bad grasp.
 
     Written with suctionkit.dataset.write_dataset in the authors' layout, with image-wise and
@@ -75,6 +75,8 @@ def make_tiny_dataset(root, n=600, seed=0, per_file=100):
         "object_wise": (np.flatnonzero(~ov), np.flatnonzero(ov)),
     }
     config = {"label_threshold": 0.2, "preset": "tiny-test"}
+    if noise is not None:  # as our generator records it
+        config["generation"] = {"config": {"noise": noise, "crop_px": 96, "out_px": 32}}
     write_dataset(root, arrays, config, datapoints_per_file=per_file, splits=splits)
     (root / "README.md").write_text("# tiny test dataset\n")
     return root
@@ -327,7 +329,7 @@ def test_training_is_deterministic_and_resumes_to_the_same_weights(tiny_dataset,
 
 @pytest.mark.slow
 def test_training_learns_the_tiny_task(tiny_dataset, tmp_path):
-    config = TrainConfig(epochs=20, seed=0, num_threads=1, split="image_wise", noise=False)
+    config = TrainConfig(epochs=20, seed=0, num_threads=1, split="image_wise", noise="none")
     card = train(tiny_dataset, tmp_path / "run", config)
     assert card["metrics"]["val_accuracy"]["image_wise"] > 0.9
     assert card["metrics"]["val_ap"]["image_wise"] > 0.9
@@ -433,7 +435,7 @@ def test_centroid_distance_input_is_learned_and_required(tiny_dataset, tmp_path)
     split = (np.flatnonzero(~val), np.flatnonzero(val))
     write_dataset(root, arrays, {"label_threshold": 0.2}, datapoints_per_file=200,
                   splits={"image_wise": split, "object_wise": split})
-    config = TrainConfig(epochs=15, seed=0, num_threads=1, split="image_wise", noise=False,
+    config = TrainConfig(epochs=15, seed=0, num_threads=1, split="image_wise", noise="none",
                          architecture="gqcnn-cpu-of-c")
     card = train(root, tmp_path / "run", config)
     assert card["input"]["pose_inputs"] == [
@@ -447,3 +449,49 @@ def test_centroid_distance_input_is_learned_and_required(tiny_dataset, tmp_path)
     flipped, noisy = symmetrize(images_t, poses_t, g)[1], add_depth_noise(images_t, poses_t, g)[1]
     for out_poses in (flipped, noisy):
         assert torch.equal(out_poses[:, 2], poses_t[:, 2])
+
+
+def test_one_noise_model_per_path():
+    """A noise-free dataset gets the evaluation sensor's noise online; a noisy one gets none,
+    and more is refused unless forced."""
+    from suctionkit.learn.augment import create_thumbnail_noise
+    from suctionkit.learn.training import resolve_training_noise
+    from suctionkit.sensor import DEFAULT_DEPTH_NOISE_PRESET, create_depth_noise
+
+    assert resolve_training_noise("auto", "none") == DEFAULT_DEPTH_NOISE_PRESET
+    assert resolve_training_noise("auto", None) == DEFAULT_DEPTH_NOISE_PRESET  # authors' data
+    assert resolve_training_noise("auto", "carmine") == "none"
+    assert resolve_training_noise("none", "carmine") == "none"
+    assert resolve_training_noise("paper", "none") == "paper"
+    with pytest.raises(ConfigError, match="already carry 'carmine' noise"):
+        resolve_training_noise("paper", "carmine")
+    assert resolve_training_noise("gp", "carmine", force=True) == "gp"
+    # The sensor's model in thumbnail pixels: same sigma and Gamma, grid 4 image px -> 4/3.
+    sensor = create_depth_noise(DEFAULT_DEPTH_NOISE_PRESET)
+    thumb = create_thumbnail_noise(DEFAULT_DEPTH_NOISE_PRESET, 96, 32)
+    assert thumb.gp_sigma_m == sensor.gp_sigma_m and thumb.gamma_enabled == sensor.gamma_enabled
+    assert thumb.gp_rescale_factor == pytest.approx(sensor.gp_rescale_factor / 3)
+    assert create_thumbnail_noise("none", 96, 32) is None
+    with pytest.raises(ConfigError, match="noise=True"):
+        TrainConfig(noise=True)
+    with pytest.raises(ConfigError, match="unknown|use one of"):
+        TrainConfig(noise="kinect")
+
+
+def test_training_records_and_refuses_double_noise(tmp_path):
+    noisy = make_tiny_dataset(tmp_path / "noisy", n=200, noise="carmine")
+    config = TrainConfig(epochs=1, seed=0, num_threads=1, split="image_wise")
+    card = train(noisy, tmp_path / "auto", config)
+    assert card["training"]["noise"] == {"dataset": "carmine", "online": "none",
+                                         "online_model": None}
+    with pytest.raises(ConfigError, match="noise twice"):
+        train(noisy, tmp_path / "twice", TrainConfig(epochs=1, num_threads=1, noise="paper"))
+    clean = make_tiny_dataset(tmp_path / "clean", n=200, noise="none")
+    card = train(clean, tmp_path / "clean_run", config)
+    record = card["training"]["noise"]
+    assert (record["dataset"], record["online"]) == ("none", "carmine")
+    assert record["online_model"]["gp_sigma_m"] == 0.002
+    # The online noise is really applied: the same run without it trains other weights.
+    quiet = train(clean, tmp_path / "quiet", TrainConfig(epochs=1, seed=0, num_threads=1,
+                                                         split="image_wise", noise="none"))
+    assert quiet["metrics"]["train_loss"] != card["metrics"]["train_loss"]

@@ -58,7 +58,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--max-val", type=int, help="validate on a random subset of this many per split"
     )
-    parser.add_argument("--no-noise", action="store_true", help="no online depth noise")
+    parser.add_argument(
+        "--noise",
+        choices=("auto", "none", "paper", "carmine", "gp"),
+        help="online depth noise (default auto: the evaluation sensor's on a noise-free "
+        "dataset, none on a dataset whose images already carry noise)",
+    )
+    parser.add_argument("--no-noise", action="store_true", help="no online noise (= --noise none)")
+    parser.add_argument(
+        "--force-noise",
+        action="store_true",
+        help="allow online noise on a dataset that already has noise (noise twice)",
+    )
     parser.add_argument("--no-symmetry", action="store_true", help="no online flips")
     parser.add_argument("--no-resume", action="store_true", help="refuse to reuse --out's state")
     parser.add_argument("--export", type=Path, help="also save the checkpoint as PATH.*")
@@ -84,10 +95,16 @@ def run(args: argparse.Namespace) -> int:
         "num_threads": args.threads,
         "max_train_datapoints": args.max_train,
         "max_val_datapoints": args.max_val,
+        "noise": args.noise,
     }
     settings = {k: v for k, v in settings.items() if v is not None}
     if args.no_noise:
-        settings["noise"] = False
+        if args.noise not in (None, "none"):
+            print("suctionkit train: --no-noise contradicts --noise " + args.noise, file=sys.stderr)
+            return 2
+        settings["noise"] = "none"
+    if args.force_noise:
+        settings["force_noise"] = True
     if args.no_symmetry:
         settings["symmetrize"] = False
     if not args.dataset.is_dir():
@@ -136,12 +153,13 @@ def _command_line(args: argparse.Namespace) -> str:
         "threads",
         "max_train",
         "max_val",
+        "noise",
         "export",
     ):
         value = getattr(args, name, None)
         if value is not None:
             parts += ["--" + name.replace("_", "-"), shlex.quote(str(value))]
-    for name in ("no_noise", "no_symmetry", "no_resume", "no_progress"):
+    for name in ("no_noise", "force_noise", "no_symmetry", "no_resume", "no_progress"):
         if getattr(args, name, False):
             parts.append("--" + name.replace("_", "-"))
     return " ".join(parts)

@@ -16,6 +16,8 @@ validation objects, so a model's object-wise figure is measured on objects it ne
     per image, drawn as the image planners draw candidates from the evaluation's sensor
     (``carmine`` noise), labelled on the true mesh. The paper's mesh grasps carry exact
     normals and positions that a planner never sees at test time; see ``docs/dataset.md``.
+    Its images carry the sensor's noise, so training adds none (``suctionkit train --noise
+    auto``); ``dexnet3``'s are noise-free and training adds the same sensor's noise online.
 ``dexnet3-adv``
     Adversarial-like generated objects only (the paper's ablation that trains on adversarial
     objects): 160 training objects (seed 3) and 40 validation objects (seed 4), 150 grasps, 3

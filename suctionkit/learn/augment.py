@@ -22,7 +22,54 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
+from suctionkit.errors import ConfigError
 from suctionkit.noise import DepthNoise
+
+TRAINING_NOISE = ("auto", "none", "paper", "carmine", "gp")
+"""``TrainConfig.noise`` values. ``"auto"``: the evaluation sensor's model
+(:data:`suctionkit.sensor.DEFAULT_DEPTH_NOISE_PRESET`) on a dataset whose images carry no noise,
+and none on a dataset that already has noise (its ``config.json`` ``noise``), so that every
+path sees exactly one noise model. ``"paper"``: the authors' GQCNN-3.0 thumbnail noise (Gamma and
+5 mm correlated noise on a 4 px grid). ``"carmine"``, ``"gp"``: that sensor preset
+(:data:`suctionkit.sensor.DEPTH_NOISE_PRESETS`) carried into thumbnail pixels
+(:func:`create_thumbnail_noise`)."""
+
+
+def create_thumbnail_noise(name: str, crop_px: int, out_px: int) -> DepthNoise | None:
+    """The noise model ``name`` as :func:`add_depth_noise` applies it to thumbnails.
+
+    A sensor preset is defined on the full image; a thumbnail is a ``crop_px`` crop scaled to
+    ``out_px``, so the coarse grid of its correlated field, ``gp_rescale_factor`` image pixels,
+    becomes ``gp_rescale_factor * out_px / crop_px`` thumbnail pixels (4 -> 1.33 for 96 -> 32).
+    The per-pixel sigma and the Gamma term are the preset's. This is the sensor's model up to
+    the thumbnail's own resampling of the noisy image (which smooths the field a little more).
+
+    Parameters
+    ----------
+    name : str
+        ``"none"``, ``"paper"`` or a sensor preset (not ``"auto"``: resolve it first with
+        :func:`suctionkit.learn.training.resolve_training_noise`).
+    crop_px, out_px : int
+        The dataset's thumbnail crop and output size.
+
+    Returns
+    -------
+    DepthNoise or None
+        None for ``"none"``.
+    """
+    from suctionkit.sensor import DEPTH_NOISE_PRESETS, create_depth_noise
+
+    if name == "none":
+        return None
+    if name == "paper":
+        return DepthNoise()  # the authors' thumbnail-space settings
+    if name not in DEPTH_NOISE_PRESETS:
+        raise ConfigError(
+            f"training noise {name!r} is unknown; use one of {', '.join(TRAINING_NOISE)}"
+        )
+    sensor = create_depth_noise(name)
+    factor = max(1.0, sensor.gp_rescale_factor * out_px / crop_px)
+    return DepthNoise(**{**sensor.to_dict(), "gp_rescale_factor": factor})
 
 
 def symmetrize(

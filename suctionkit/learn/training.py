@@ -7,6 +7,14 @@ batch-norm parameters), batch 64, softmax cross-entropy on the binary label
 symmetries (:mod:`suctionkit.learn.augment`), image and per-dimension pose normalisation computed
 from the training split and stored in the model card.
 
+Noise
+-----
+One noise model per path, the evaluation sensor's: a dataset generated without noise (the
+``dexnet3`` preset, the authors' datasets) gets the evaluation sensor's noise online
+(``noise="auto"``, carried into thumbnail pixels); a dataset whose images already carry it (the
+``dexnet3-image`` preset draws its grasps from noisy images) gets none, and asking for more is
+refused unless ``force_noise``. The model card's ``training.noise`` records both.
+
 Splits
 ------
 ``image_wise`` / ``object_wise``: the dataset's split of that name (train on its train indices,
@@ -39,7 +47,12 @@ import torch.nn.functional as F
 
 from suctionkit.config import ConfigMixin
 from suctionkit.errors import ConfigError
-from suctionkit.learn.augment import add_depth_noise, symmetrize
+from suctionkit.learn.augment import (
+    TRAINING_NOISE,
+    add_depth_noise,
+    create_thumbnail_noise,
+    symmetrize,
+)
 from suctionkit.learn.checkpoint import create_card, load_model, save_model
 from suctionkit.learn.networks import DEFAULT_ARCHITECTURE, GQCNN, get_architecture
 
@@ -86,8 +99,12 @@ class TrainConfig(ConfigMixin):
     ``label_threshold`` (else :data:`DEFAULT_THRESHOLD`)."""
     split: str = "both"
     """``image_wise``, ``object_wise`` or ``both`` (see the module docstring)."""
-    noise: bool = True
-    """Online Gamma and correlated Gaussian depth noise."""
+    noise: str = "auto"
+    """Online depth noise (:data:`suctionkit.learn.augment.TRAINING_NOISE`): ``"auto"`` adds
+    the evaluation sensor's noise to a noise-free dataset and none to a dataset whose images
+    already carry noise; ``"none"``; ``"paper"``; or a sensor preset."""
+    force_noise: bool = False
+    """Allow online noise on a dataset whose images already carry noise (noise twice)."""
     symmetrize: bool = True
     """Online per-row flips with the angle transformed."""
     max_train_datapoints: int | None = None
@@ -119,6 +136,11 @@ class TrainConfig(ConfigMixin):
             raise ConfigError(f"TrainConfig.threshold={self.threshold!r} must be in [0, 1)")
         if self.split not in SPLITS:
             raise ConfigError(f"TrainConfig.split={self.split!r}: use one of {SPLITS}")
+        if isinstance(self.noise, bool) or self.noise not in TRAINING_NOISE:
+            raise ConfigError(
+                f"TrainConfig.noise={self.noise!r}: use one of {', '.join(TRAINING_NOISE)} "
+                "(a boolean is no longer accepted: 'auto' replaces True, 'none' False)"
+            )
 
 
 @dataclass
@@ -144,6 +166,47 @@ def dataset_setting(config: dict, key: str, default=None):
                 return d[key]
         level = [v for d in level for v in d.values() if isinstance(v, dict)]
     return default
+
+
+def resolve_training_noise(noise: str, dataset_noise: str | None, force: bool = False) -> str:
+    """The online noise a run applies: ``noise`` with ``"auto"`` resolved against the dataset.
+
+    One noise model per path: a dataset whose images were generated with noise
+    (``dataset_noise``, its ``config.json`` ``noise``, not ``"none"``) gets no more online,
+    unless ``force``; a noise-free one (``"none"``, or None for the authors' datasets, which
+    carry none) gets the evaluation sensor's model under ``"auto"``.
+
+    Parameters
+    ----------
+    noise : str
+        :attr:`TrainConfig.noise`.
+    dataset_noise : str or None
+        The noise already in the dataset's images.
+    force : bool
+        :attr:`TrainConfig.force_noise`.
+
+    Returns
+    -------
+    str
+        ``"none"``, ``"paper"`` or a sensor preset.
+
+    Raises
+    ------
+    ConfigError
+        Online noise asked for on a dataset that already has noise, without ``force``.
+    """
+    from suctionkit.sensor import DEFAULT_DEPTH_NOISE_PRESET
+
+    noisy = dataset_noise not in (None, "none")
+    if noise == "auto":
+        return "none" if noisy else DEFAULT_DEPTH_NOISE_PRESET
+    if noise != "none" and noisy and not force:
+        raise ConfigError(
+            f"TrainConfig.noise={noise!r}: the dataset's images already carry {dataset_noise!r} "
+            "noise (its config.json); adding more would apply noise twice. Use noise='auto' or "
+            "'none', or force_noise=True (--force-noise) if that is what you want"
+        )
+    return noise
 
 
 def compute_labels(quality: np.ndarray, seal: np.ndarray | None, threshold: float) -> np.ndarray:
@@ -439,6 +502,14 @@ def train(
     threshold = config.threshold
     if threshold is None:
         threshold = float(dataset_setting(ds.config, "label_threshold", DEFAULT_THRESHOLD))
+    dataset_noise = dataset_setting(ds.config, "noise")
+    online_noise = resolve_training_noise(config.noise, dataset_noise, config.force_noise)
+    noise_model = create_thumbnail_noise(
+        online_noise,
+        int(dataset_setting(ds.config, "crop_px", 96)),
+        int(dataset_setting(ds.config, "out_px", 32)),
+    )
+    log.info("noise: %s in the dataset's images, %s online", dataset_noise, online_noise)
     threads = config.num_threads or len(os.sched_getaffinity(0))
     torch.set_num_threads(threads)
 
@@ -508,8 +579,8 @@ def train(
             y = torch.from_numpy(
                 compute_labels(batch[QUALITY_FIELD], batch.get(SEAL_FIELD), threshold)
             )
-            if config.noise:
-                images, poses = add_depth_noise(images, poses, gen)
+            if noise_model is not None:
+                images, poses = add_depth_noise(images, poses, gen, noise_model)
             if config.symmetrize:
                 images, poses = symmetrize(images, poses, gen)
             lr = _learning_rate(config, step, steps_per_epoch)
@@ -544,8 +615,14 @@ def train(
             row[f"{k}_val_ap"] = r.ap
         history.append(row)
         log.info("epoch %d: %s", epoch + 1, {k: round(v, 4) for k, v in row.items()})
+        noise_record = {
+            "dataset": dataset_noise or "none",
+            "online": online_noise,
+            "online_model": None if noise_model is None else noise_model.to_dict(),
+        }
         card = _make_card(
-            model, ds, dataset, config, threshold, command, history, results, train_idx, val_sets
+            model, ds, dataset, config, threshold, command, history, results, train_idx, val_sets,
+            noise_record,
         )
         save_model(out / "model", model, card)
         _save_state(out, optimizer, epoch + 1, step, history, fingerprint)
@@ -562,7 +639,8 @@ def _default_cup() -> dict:
 
 
 def _make_card(
-    model, ds, dataset, config, threshold, command, history, results, train_idx, val_sets
+    model, ds, dataset, config, threshold, command, history, results, train_idx, val_sets,
+    noise_record=None,
 ) -> dict:
     last = history[-1]
     cfg = ds.config
@@ -596,6 +674,8 @@ def _make_card(
             "config": {k: v for k, v in config.to_dict().items() if k != "epochs"},
             "dataset": str(dataset),
             "preset": dataset_setting(cfg, "preset"),
+            # Where depth noise was applied: in the dataset's images, online, or (never) both.
+            "noise": noise_record,
             "dataset_num_datapoints": ds.num_datapoints,
             "train_datapoints": int(len(train_idx)),
             "val_datapoints": {k: int(len(v)) for k, v in val_sets.items()},
