@@ -16,10 +16,15 @@ validation objects, so a model's object-wise figure is measured on objects it ne
     per image, drawn as the image planners draw candidates from the evaluation's sensor
     (``carmine`` noise), labelled on the true mesh. The paper's mesh grasps carry exact
     normals and positions that a planner never sees at test time; see ``docs/dataset.md``.
+    Its images carry the sensor's noise, so training adds none (``suctionkit train --noise
+    auto``); ``dexnet3``'s are noise-free and training adds the same sensor's noise online.
 ``dexnet3-adv``
     Adversarial-like generated objects only (the paper's ablation that trains on adversarial
     objects): 160 training objects (seed 3) and 40 validation objects (seed 4), 150 grasps, 3
     stable poses, 5 images per pose.
+
+Generated objects come from the training families of :mod:`suctionkit.objects.novel`, none of
+which the test set holds (before issue 16 they were scaled copies of the test families).
 
 Sizes were chosen so that generation takes minutes and a model trains within the hour on two
 CPU cores (issue 12); the paper's Dex-Net 3.0 is larger (2.8 M datapoints, 1,500 objects).
