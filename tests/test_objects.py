@@ -161,7 +161,7 @@ def test_tape_roll_volume_is_an_annulus():
 
 
 def test_loading_is_cached_and_specs_are_hashable_and_picklable():
-    spec = load_object_set("impossible").spec("torus")
+    spec = load_object_set("adversarial").spec("torus")
     assert load_named_object(spec) is load_named_object("torus") is spec.load()
     assert pickle.loads(pickle.dumps(spec)) == spec
     assert hash(spec) == hash(pickle.loads(pickle.dumps(spec)))

@@ -271,7 +271,7 @@ def add_recipes(add, jitter, rng: np.random.Generator) -> None:
     )
     add(
         "knurled_cylinder",
-        a,
+        x,  # impossible under the compliant judge (issue 15)
         "create_knurled_cylinder",
         PRINTED,
         radius_m=0.02,
@@ -296,7 +296,7 @@ def add_recipes(add, jitter, rng: np.random.Generator) -> None:
     )
     add(
         "torus",
-        x,
+        a,  # attainable under the compliant judge (issue 15)
         "create_torus",
         PRINTED,
         major_radius_m=0.035,
@@ -348,7 +348,7 @@ def add_recipes(add, jitter, rng: np.random.Generator) -> None:
     )
     add(
         "heat_sink",
-        a,
+        x,  # impossible under the compliant judge (issue 15)
         "create_heat_sink",
         ALUMINIUM,
         base_extents_m=[0.06, 0.06, 0.005],
@@ -358,7 +358,7 @@ def add_recipes(add, jitter, rng: np.random.Generator) -> None:
     )
     add(
         "perforated_block",
-        a,
+        x,  # impossible under the compliant judge (issue 15)
         "create_perforated_block",
         PRINTED,
         extents_m=[0.08, 0.08, 0.02],
