@@ -31,7 +31,7 @@ def test_every_adversarial_object_has_an_attainable_grasp():
     from suctionkit.objects import load_object_set
 
     adversarial = load_object_set("adversarial")
-    assert len(adversarial.specs) >= 16
+    assert len(adversarial.specs) >= 15
     missing = []
     for spec in adversarial.specs:
         result = find_attainable_grasp(adversarial.load(spec.name), spec.name)

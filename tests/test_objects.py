@@ -70,7 +70,9 @@ def test_manifest_lists_enough_objects_per_class():
         counts[entry["class"]] += 1
     assert counts["basic"] >= 25
     assert counts["typical"] >= 25
-    assert counts["adversarial"] >= 16  # each with an attainable grasp (tests/test_attainable.py)
+    # Each with an attainable grasp under the compliant judge (tests/test_attainable.py): 15
+    # since issue 15 moved three objects to the impossible set and the torus out of it.
+    assert counts["adversarial"] >= 15
     assert len(ENTRIES) == len(MANIFEST["objects"]), "object names must be unique"
 
 
@@ -187,15 +189,15 @@ def test_regenerating_from_manifest_params_reproduces_the_file(name):
 
 
 def test_generate_writes_loadable_meshes_and_manifest(tmp_path):
-    manifest, objects = generate_objects(tmp_path, seed=0, names=["box_small", "torus"])
-    assert [e["name"] for e in manifest["objects"]] == ["box_small", "torus"]
+    manifest, objects = generate_objects(tmp_path, seed=0, names=["box_small", "thin_rod"])
+    assert [e["name"] for e in manifest["objects"]] == ["box_small", "thin_rod"]
     oset = load_object_set("all", root=tmp_path)
-    assert oset.names == ("box_small",)  # the torus is in the impossible set, not in "all"
+    assert oset.names == ("box_small",)  # the rod is in the impossible set, not in "all"
     oset = ObjectSet("both", oset.specs + load_object_set("impossible", root=tmp_path).specs)
-    assert (tmp_path / "impossible" / "torus.obj").read_text() == (
-        DEFAULT_ROOT / "impossible" / "torus.obj"
+    assert (tmp_path / "impossible" / "thin_rod.obj").read_text() == (
+        DEFAULT_ROOT / "impossible" / "thin_rod.obj"
     ).read_text()
-    assert oset.load("torus").mass_kg == pytest.approx(objects["torus"].mass_kg)
+    assert oset.load("thin_rod").mass_kg == pytest.approx(objects["thin_rod"].mass_kg)
 
 
 @pytest.mark.parametrize("names", [["box_cube", "mug", "bumpy_block", "knurled_cylinder"]])
