@@ -35,14 +35,16 @@ Planarity-Centroid
 Sensor noise
     The threshold must sit above the sensor's noise floor, or the patches that pass it are the
     ones where the noise happened to be small, anywhere on the object. The 2 mm default was
-    chosen on VALIDATION objects, never on the bundled test set: 40 Basic and Typical objects
-    generated with seed 2 (``suctionkit objects generate --seed 2 --count 40 --classes
-    basic,typical``), the novel protocol with the evaluation's Carmine-like sensor (2 mm
-    correlated noise, under which a flat face measures about 1.5-2 mm RMS from the approach
-    plane) and execution noise, ``scripts/tune_planarity_centroid.py``. Success over 240 trials
-    per threshold: 1 mm 45 %, 1.5 mm 58.8 %, 2 mm 59.2 %, 2.5 mm 58.8 %, 3 mm 58.3 %: a plateau
-    from 1.5 to 3 mm (within one standard error, 3 %) above a collapse at the noise floor; the
-    default is the best of that run, 0.5 mm clear of the collapse
+    chosen on VALIDATION objects, never on the bundled test set nor copies of it: 40 Basic and
+    Typical objects of the training families (which share no family with the test set,
+    ``suctionkit.objects.novel``), generated with seed 2 (``suctionkit objects generate --seed 2
+    --count 40 --classes basic,typical --out val_seed2``), the novel protocol with the
+    evaluation's Carmine-like sensor (2 mm correlated noise) and execution noise, judged by the
+    compliant-bellow judge: ``python scripts/tune_planarity_centroid.py val_seed2 --trials 2
+    --workers 2``. Success over 80 trials per threshold: 1 mm 56.2 %, 1.5 mm 53.8 %, 2-5 mm
+    57.5 % (Basic rises from 62 % at 1 mm to 80 % at 2.5 mm while Typical falls from 50 % to
+    35 %); the default is the smallest threshold of the best, 2 mm, which the earlier run on
+    scaled copies of the test families (with the rigid-plate judge) had also chosen
     (``docs/validation/planarity_centroid_threshold.json``). 1 mm suits clean depth. Under the
     paper's simulated noise (an additive Gaussian process with
     sigma = 5 mm, correlated over ~4 px) a flat face measures 3-5 mm RMS from the approach

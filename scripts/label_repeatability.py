@@ -3,8 +3,10 @@
 For grasps on validation objects (generated with seed 2: training families, never the test
 set), robust wrench resistance is computed twice with independent random streams at each J. A
 label that is mostly binomial noise disagrees with itself: the table gives the binary label's
-agreement between the two draws (``seal and RWR > threshold``), the standard deviation of the
-RWR difference, and the CPU time per grasp, so J can be chosen as a cost-accuracy trade::
+agreement between the two draws (``seal and RWR > threshold``) over all grasps and over the
+grasps that either draw labels positive (the rare class, where label noise hurts training), the
+standard deviation of the RWR difference, and the CPU time per grasp, so J can be chosen as a
+cost-accuracy trade::
 
     python scripts/label_repeatability.py --json docs/results/label_repeatability.json
 """
@@ -41,7 +43,7 @@ def main(argv=None) -> int:
         _, objects = generate_objects(Path(tmp), seed=2, count=args.objects)
     rows = []
     for j in values:
-        agree, diffs, ambiguous, seconds, n = 0, [], 0, 0.0, 0
+        agree, diffs, ambiguous, seconds, n, either = 0, [], 0, 0.0, 0, 0
         for k, obj in enumerate(objects.values()):
             grasps = sample_surface_grasps(obj, args.grasps, np.random.default_rng(k))
             pose = obj.stable_poses[0]
@@ -57,19 +59,24 @@ def main(argv=None) -> int:
                 q.append(np.where(sealed, result.quality, 0.0))
                 labels.append(sealed & (result.quality > args.threshold))
             agree += int(np.sum(labels[0] == labels[1]))
+            either += int(np.sum(labels[0] | labels[1]))
             diffs.append(q[0] - q[1])
             ambiguous += int(np.sum(labels[0] != labels[1]))
             n += len(grasps)
         diff = np.concatenate(diffs)
         rows.append({
             "num_robust_samples": j, "grasps": n, "label_agreement": agree / n,
-            "label_flips": ambiguous, "rwr_difference_std": float(diff.std()),
+            "label_flips": ambiguous, "positive_in_either": either,
+            "positive_agreement": 1.0 - ambiguous / max(either, 1),
+            "rwr_difference_std": float(diff.std()),
             "ms_per_grasp": 1e3 * seconds / (2 * n),
         })  # fmt: skip
         r = rows[-1]
         print(
             f"J={j:<4d} grasps {n:6d}  label agreement {100 * r['label_agreement']:6.2f} %  "
-            f"flips {ambiguous:5d}  std(RWR1 - RWR2) {r['rwr_difference_std']:.3f}  "
+            f"flips {ambiguous:5d} of {either:5d} positive in either "
+            f"({100 * r['positive_agreement']:5.1f} % agree)  "
+            f"std(RWR1 - RWR2) {r['rwr_difference_std']:.3f}  "
             f"{r['ms_per_grasp']:.3f} ms/grasp",
             flush=True,
         )
