@@ -40,6 +40,7 @@ Metrics (all grasps are converted to the object frame; gravity comes from ``T_wo
 
 from __future__ import annotations
 
+import inspect
 import logging
 
 import numpy as np
@@ -58,6 +59,7 @@ from planners.base import (
     real_in,
 )
 from planners.pointcloud import compute_footprint_rms, compute_planarity_centroid_quality
+from suctionkit.errors import ConfigError
 from suctionkit.geometry import compute_frames, invert_transform, transform_points
 from suctionkit.grasp import SuctionGrasps
 
@@ -65,6 +67,23 @@ log = logging.getLogger(__name__)
 
 DOWN = np.array([0.0, 0.0, -1.0])
 """Straight down in the world frame (z up)."""
+
+
+def _is_contact_model(value) -> bool:
+    """Whether ``value`` can be read as a contact model (see ``contact_model``)."""
+    from pathlib import Path
+
+    from suctionkit.contact.model import ContactModel, as_contact_model
+
+    if value is None or isinstance(value, ContactModel):
+        return True
+    if isinstance(value, (str, Path)):
+        return Path(value).is_file()
+    try:
+        as_contact_model(value)
+    except ConfigError:
+        return False
+    return True
 
 
 def compute_reachable(
@@ -159,10 +178,40 @@ class KnownModelPlanner(Planner):
         "num_samples": positive_int(),
         "seed": non_negative_int(),
         "perturbations": instance_of("suctionkit.contact:Perturbations"),
+        "contact_model": Constraint(
+            _is_contact_model,
+            "None, a suctionkit.contact.model.ContactModel, its dict, or the path of a "
+            "contact-model JSON file (calibration.json or a plain one, docs/calibration.md)",
+        ),
     }
 
+    def _contact_model(self):
+        """The planner's ``contact_model`` as a ContactModel (None when not given), refusing
+        it together with an explicit ``cup``, ``perturbations``, ``mass_kg``, ``num_samples``
+        or ``friction`` (which would silently disagree with it)."""
+        from suctionkit.contact.model import as_contact_model
+
+        model = as_contact_model(getattr(self, "contact_model", None))
+        if model is None:
+            return None
+        defaults = {
+            p.name: p.default for p in inspect.signature(type(self).__init__).parameters.values()
+        }
+        clash = [
+            name
+            for name in ("cup", "perturbations", "mass_kg", "num_samples", "friction")
+            if name in defaults and getattr(self, name) != defaults[name]
+        ]
+        if clash:
+            raise ConfigError(
+                f"{self._label()}: contact_model sets {clash} already; give either the contact "
+                "model or these parameters, not both"
+            )
+        return model
+
     def _cup(self):
-        return default_cup(self.cup)
+        model = self._contact_model()
+        return model.cup if model is not None else default_cup(self.cup)
 
     def _sample_candidates(self, obs, context, rng) -> SuctionGrasps:
         from suctionkit.contact import sample_surface_grasps
@@ -204,7 +253,11 @@ _COMMON_DOC = """
         Keep only grasp points the camera sees (line of sight on the known mesh).
     visibility_tolerance_m : float
     cup : SuctionCup, optional
-        ``SuctionCup()`` when None."""
+        ``SuctionCup()`` when None.
+    contact_model : ContactModel, dict or str, optional
+        A whole contact model (``suctionkit.contact.model``; a path reads a ``calibration.json``
+        or a plain contact-model file): its cup, and for the wrench metrics its perturbations,
+        target mass, J and friction mean. It cannot be combined with those parameters."""
 
 
 def _common_init(self, kw) -> None:
@@ -216,6 +269,7 @@ def _common_init(self, kw) -> None:
         "check_visibility",
         "visibility_tolerance_m",
         "cup",
+        "contact_model",
     ):
         setattr(self, name, kw[name])
 
@@ -243,6 +297,7 @@ class PC3DPlanner(KnownModelPlanner):
         check_visibility: bool = True,
         visibility_tolerance_m: float = 1e-3,
         cup=None,
+        contact_model=None,
         num_rings: int = 3,
         num_sectors: int = 8,
         window_m: float | None = None,
@@ -347,6 +402,7 @@ class SpringStretchPlanner(KnownModelPlanner):
         check_visibility: bool = True,
         visibility_tolerance_m: float = 1e-3,
         cup=None,
+        contact_model=None,
     ):
         _common_init(self, locals())
 
@@ -407,6 +463,7 @@ class WrenchResistancePlanner(KnownModelPlanner):
         check_visibility: bool = True,
         visibility_tolerance_m: float = 1e-3,
         cup=None,
+        contact_model=None,
         friction: float = 0.5,
         mass_kg: float | str | None = None,
     ):
@@ -422,15 +479,17 @@ class WrenchResistancePlanner(KnownModelPlanner):
         )
 
         obj, cup = obs.object_model, self._cup()
+        model = self._contact_model()
         seal = compute_seal(obj, grasps, cup)
-        mass = _target_mass(self.mass_kg, obj)
+        mass = model.target_mass_kg(obj) if model else _target_mass(self.mass_kg, obj)
+        friction = model.perturbations.friction_mean if model else self.friction
         wrench = compute_gravity_wrench(obj, mass, obs.T_world_object)
         wr = compute_wrench_resistance(
             obj,
             grasps,
             cup,
             wrench=wrench,
-            friction=self.friction,
+            friction=friction,
             seal=seal,
             T_world_object=obs.T_world_object,
         )
@@ -479,6 +538,7 @@ class RobustWrenchResistancePlanner(KnownModelPlanner):
         check_visibility: bool = True,
         visibility_tolerance_m: float = 1e-3,
         cup=None,
+        contact_model=None,
         num_samples: int = 10,
         seed: int = 0,
         perturbations=None,
@@ -494,15 +554,16 @@ class RobustWrenchResistancePlanner(KnownModelPlanner):
         from suctionkit.contact import compute_robust_wrench_resistance, compute_seal
 
         obj, cup = obs.object_model, self._cup()
+        model = self._contact_model()
         q = compute_robust_wrench_resistance(
             obj,
             grasps,
             cup,
-            num_samples=self.num_samples,
+            num_samples=model.num_samples if model else self.num_samples,
             rng=np.random.default_rng(self.seed),
-            perturbations=self.perturbations,
+            perturbations=model.perturbations if model else self.perturbations,
             T_world_object=obs.T_world_object,
-            mass_kg=_target_mass(self.mass_kg, obj),
+            mass_kg=model.target_mass_kg(obj) if model else _target_mass(self.mass_kg, obj),
         )
         stretch, tiebreak = _stretch_tiebreak(compute_seal(obj, grasps, cup).max_stretch)
         return np.asarray(q, dtype=np.float64), {"max_stretch": stretch, "tiebreak": tiebreak}

@@ -21,6 +21,10 @@ COMMANDS = {
     "objects": ("suctionkit.cli.objects", "generate, list and show object sets"),
     "dataset": ("suctionkit.cli.dataset", "generate, describe and show Dex-Net 3.0 datasets"),
     "train": ("suctionkit.cli.train", "train a GQ-CNN on a tensor dataset"),
+    "calibrate": (
+        "suctionkit.cli.calibrate",
+        "fit the contact model's parameters to executed grasps (highest AP)",
+    ),
 }
 
 

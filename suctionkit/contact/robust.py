@@ -163,9 +163,10 @@ def compute_robustness(
         results are reproducible.
     perturbations : Perturbations, optional
         Defaults to ``Perturbations()`` (the paper's values).
-    T_world_object : (4, 4) float, optional
-        Object pose; sets the nominal gravity direction (world -z) in the object frame.
-    mass_kg : float
+    T_world_object : (4, 4) or (N, 4, 4) float, optional
+        Object pose; sets the nominal gravity direction (world -z) in the object frame. A stack
+        gives each grasp its own pose (one batch for grasps executed in several poses).
+    mass_kg : float or (N,) float
         Mass of the gravity target wrench at the centre of mass; the authors use 1.0 kg for
         every object.
 
@@ -190,16 +191,26 @@ def compute_robustness(
     rng = np.random.default_rng(0) if rng is None else rng
     if int(num_samples) != num_samples or num_samples < 1:
         raise ConfigError(f"num_samples={num_samples!r} must be an integer >= 1")
-    check_mass(mass_kg)
     n, j = len(grasps), int(num_samples)
-    gravity = compute_gravity_direction(T_world_object)
+    mass = np.broadcast_to(np.asarray(mass_kg, dtype=np.float64), (n,))
+    for m in np.unique(mass):
+        check_mass(float(m))
+    poses = None if T_world_object is None else np.asarray(T_world_object, dtype=np.float64)
+    if poses is not None and poses.ndim == 3:
+        if poses.shape != (n, 4, 4):
+            raise ConfigError(
+                f"T_world_object of shape {poses.shape} must be (4, 4) or ({n}, 4, 4)"
+            )
+        gravity = np.einsum("nji,j->ni", poses[:, :3, :3], np.array([0.0, 0.0, -1.0]))
+    else:
+        gravity = np.broadcast_to(compute_gravity_direction(poses), (n, 3))
     chunk = max(1, ROBUST_CHUNK_ROWS // j)
     parts = [
-        _robust_block(obj, grasps[s], cup, j, rng, pert, gravity, mass_kg)
+        _robust_block(obj, grasps[s], cup, j, rng, pert, gravity[s], mass[s])
         for s in (slice(i, i + chunk) for i in range(0, n, chunk))
     ]
     if not parts:
-        parts = [_robust_block(obj, grasps, cup, j, rng, pert, gravity, mass_kg)]
+        parts = [_robust_block(obj, grasps, cup, j, rng, pert, gravity, mass)]
     return RobustResult(
         **{
             f.name: np.concatenate([getattr(b, f.name) for b in parts])
@@ -225,11 +236,12 @@ def _robust_block(obj, grasps, cup, j, rng, pert, gravity, mass_kg) -> RobustRes
     t_o = rng.normal(0.0, pert.object_translation_m, (m, 3))
     p_s = np.einsum("nji,nj->ni", R_o, p + dp - com - t_o) + com
     v_s = np.einsum("nji,nj->ni", R_o, np.einsum("nij,nj->ni", R_g, v))
-    g_s = np.einsum("nji,j->ni", R_o, gravity)
+    g_s = np.einsum("nji,nj->ni", R_o, np.repeat(gravity, j, axis=0))
     com_s = com + rng.normal(0.0, pert.center_of_mass_m, (m, 3))
     lo, hi = pert.friction_range
     mu = sample_truncated_normal(pert.friction_mean, pert.friction_std, lo, hi, m, rng)
-    force = mass_kg * GRAVITY_M_S2 * g_s + rng.normal(0.0, pert.wrench_force_n, (m, 3))
+    weight = np.repeat(mass_kg, j)[:, None] * GRAVITY_M_S2
+    force = weight * g_s + rng.normal(0.0, pert.wrench_force_n, (m, 3))
     roll = rng.uniform(0.0, 2.0 * np.pi, n + m)
 
     # One seal computation (one ray cast) for the nominal grasps and all samples.
