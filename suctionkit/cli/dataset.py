@@ -57,6 +57,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                      help="grasps drawn per image with --grasp-source image (default 60)")
     gen.add_argument("--threshold", type=float, default=None,
                      help="the binary label threshold stored for training (default 0.2)")
+    gen.add_argument("--contact-model", type=Path, default=None, metavar="FILE",
+                     help="label with this contact model: a calibration.json of `suctionkit "
+                     "calibrate` (its best parameters) or a plain contact-model JSON "
+                     "(docs/calibration.md)")
     gen.add_argument("--workers", type=positive_int, default=os.cpu_count() or 1, metavar="W")
     gen.add_argument("--backend", choices=("local", "ray"), default="local")
     gen.add_argument("--address", default=None, metavar="ADDR",
@@ -129,6 +133,10 @@ def _generate(args) -> int:
         "grasps_per_image": args.grasps_per_image,
         "label_threshold": args.threshold,
     }
+    if args.contact_model is not None:
+        from suctionkit.contact.model import load_contact_model
+
+        changes["contact_model"] = load_contact_model(args.contact_model).to_dict()
     config = config.replace(**{k: v for k, v in changes.items() if v is not None})
     total = len(specs) * config.stable_poses
     bar = tqdm(total=total, unit="task", disable=args.no_progress, file=sys.stderr,

@@ -110,6 +110,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="a planner hyperparameter (repeatable), e.g. planarity_centroid.num_candidates=200",
     )
     parser.add_argument(
+        "--contact-model",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="a contact model for the known-model planners (pc3d, spring_stretch, "
+        "wrench_resistance, robust_wrench_resistance): a calibration.json of `suctionkit "
+        "calibrate` (its best parameters) or a plain contact-model JSON (docs/calibration.md)",
+    )
+    parser.add_argument(
         "--protocol",
         choices=PROTOCOL_CHOICES,
         default=None,
@@ -234,8 +243,46 @@ def resolve_config(args: argparse.Namespace):
         for name, key, value in args.planner_param:
             params.setdefault(name, {})[key] = value
         changes["planner_params"] = params
+    if getattr(args, "contact_model", None) is not None:
+        changes["planner_params"] = _with_contact_model(
+            changes.get("planner_params", base.planner_params),
+            args.contact_model,
+            dict.fromkeys(planner_names + model_planners),
+        )
     data = {**base.to_dict(), **changes}
     return EvaluationConfig.from_dict(data)
+
+
+def _with_contact_model(params: dict, path: Path, names) -> dict:
+    """``planner_params`` with the contact model of ``path`` (as its dict, so that config.json
+    records the parameters themselves) given to every planner of ``names`` that takes one.
+
+    Raises
+    ------
+    ConfigError
+        The file is unreadable or holds unknown keys, or no planner of the run takes a contact
+        model.
+    """
+    import inspect
+
+    from planners.registry import get_spec
+    from suctionkit.contact.model import load_contact_model
+    from suctionkit.errors import ConfigError
+
+    model = load_contact_model(path).to_dict()
+    takers = [
+        n for n in names if "contact_model" in inspect.signature(get_spec(n).load()).parameters
+    ]
+    if not takers:
+        raise ConfigError(
+            f"--contact-model: none of the run's planners {list(names)} takes a contact model "
+            "(the known-model planners pc3d, spring_stretch, wrench_resistance and "
+            "robust_wrench_resistance do)"
+        )
+    out = {k: dict(v) for k, v in params.items()}
+    for n in takers:
+        out.setdefault(n, {})["contact_model"] = model
+    return out
 
 
 def _skipped_files(config) -> list[tuple[str, str]]:

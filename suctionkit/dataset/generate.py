@@ -164,6 +164,11 @@ class DatasetConfig(ConfigMixin):
         Default binary threshold stored for training (see :data:`LABEL_THRESHOLD`).
     datapoints_per_file : int
         Datapoints per packed tensor file.
+    contact_model : dict, optional
+        A whole contact model (:class:`suctionkit.contact.model.ContactModel` as its dict; the
+        CLI's ``--contact-model FILE``): its cup, perturbations, target mass (``"object"`` is
+        each object's own) and J label the grasps. It cannot be combined with a non-default
+        ``num_robust_samples`` or ``target_mass_kg``. None: the contact model's defaults.
     seed : int
     """
 
@@ -187,6 +192,7 @@ class DatasetConfig(ConfigMixin):
     label_threshold: float = LABEL_THRESHOLD
     datapoints_per_file: int = DEFAULT_DATAPOINTS_PER_FILE
     seed: int = 0
+    contact_model: dict | None = None
 
     def __post_init__(self) -> None:
         for name in (
@@ -222,6 +228,24 @@ class DatasetConfig(ConfigMixin):
                 f"DatasetConfig.grasp_source={self.grasp_source!r}: use 'mesh' (the paper's "
                 "surface grasps) or 'image' (each image's own grasps, as the planners draw them)"
             )
+        if self.contact_model is not None:
+            from suctionkit.contact.model import ContactModel
+
+            model = ContactModel.from_dict(self.contact_model)  # raises on unknown keys
+            clash = [
+                name
+                for name, default in (
+                    ("num_robust_samples", 10),
+                    ("target_mass_kg", TARGET_MASS_KG),
+                )
+                if getattr(self, name) != default
+            ]
+            if clash:
+                raise ConfigError(
+                    f"DatasetConfig: contact_model sets {clash} already; give either the "
+                    "contact model or these fields"
+                )
+            object.__setattr__(self, "contact_model", model.to_dict())
         object.__setattr__(self, "camera_radius_m", tuple(float(x) for x in self.camera_radius_m))
         object.__setattr__(
             self, "camera_polar_rad", tuple(float(x) for x in self.camera_polar_rad)
@@ -289,6 +313,22 @@ def _empty_arrays(config: DatasetConfig) -> dict[str, np.ndarray]:
     return out
 
 
+def compute_robust_arguments(obj, config: DatasetConfig) -> dict:
+    """Keyword arguments of :func:`compute_robustness` for ``obj`` under ``config``: J and the
+    target mass, and with a ``contact_model`` its cup and perturbations as well."""
+    if config.contact_model is None:
+        return {"num_samples": config.num_robust_samples, "mass_kg": config.target_mass_kg}
+    from suctionkit.contact.model import ContactModel
+
+    model = ContactModel.from_dict(config.contact_model)
+    return {
+        "cup": model.cup,
+        "perturbations": model.perturbations,
+        "num_samples": model.num_samples,
+        "mass_kg": model.target_mass_kg(obj),
+    }
+
+
 def compute_object_grasps(obj, config: DatasetConfig):
     """The object's surface grasps (the same for every pose), from its own seed stream."""
     from suctionkit.contact.sampling import sample_surface_grasps
@@ -305,10 +345,9 @@ def compute_pose_labels(obj, grasps, pose_index: int, config: DatasetConfig):
     result = compute_robustness(
         obj,
         grasps,
-        num_samples=config.num_robust_samples,
         rng=rng,
         T_world_object=obj.stable_poses[pose_index],
-        mass_kg=config.target_mass_kg,
+        **compute_robust_arguments(obj, config),
     )
     return result.quality.astype(np.float32), result.nominal_sealed & result.valid
 
@@ -428,10 +467,9 @@ def compute_image_grasps(obj, image, T_world_object, T_camera_object, config: Da
     result = compute_robustness(
         obj,
         grasps_object,
-        num_samples=config.num_robust_samples,
         rng=rng,
         T_world_object=T_world_object,
-        mass_kg=config.target_mass_kg,
+        **compute_robust_arguments(obj, config),
     )
     return seen, result.quality.astype(np.float32), result.nominal_sealed & result.valid
 
