@@ -8,7 +8,8 @@ are ``trials.jsonl`` files of ``suctionkit evaluate --protocol known-random`` (o
 VALIDATION objects, or a robot's log in the same schema (docs/calibration.md). Test-set objects
 are refused. Writes ``calibration.json`` (best and paper parameters with their AP, the whole
 grid, the trials used, the command) and ``calibration.png`` (AP over each parameter) to --out.
-Measured on the project's 2-core machine: 450 trials of 30 objects take about 1 s per grid point.
+Measured on the project's 2-core machine: 1,345 trials of 90 objects, 47 grid points in 47 s
+(docs/calibration.md).
 """
 
 from __future__ import annotations
@@ -119,10 +120,10 @@ def run(args: argparse.Namespace) -> int:
         )
 
         def progress(entry) -> None:
-            varied = entry["varied"] or "paper"
-            value = entry["parameters"].get(entry["varied"], "") if entry["varied"] else ""
+            name = entry["varied"]
+            label = f"{name}={entry['parameters'][name]}" if name else "paper constants"
             print(
-                f"  {varied}={value}: fit AP {entry['fit']['ap']:.3f}, "
+                f"  {label}: fit AP {entry['fit']['ap']:.3f}, "
                 f"held-out AP {entry['heldout']['ap'] or 0:.3f}, {entry['seconds']:.1f} s",
                 file=sys.stderr,
             )
