@@ -34,6 +34,8 @@ def small_sphere():
 
 @pytest.fixture(scope="session")
 def cup():
+    """The paper's cup (h = 2r, kappa = 0.005): the analytic tests' numbers are derived from
+    its constants, not from the calibrated defaults."""
     from suctionkit.cup import SuctionCup
 
-    return SuctionCup()
+    return SuctionCup.paper()

@@ -15,6 +15,7 @@ from planners.pointcloud import (
     compute_planarity_centroid_quality,
     compute_planarity_quality,
 )
+from suctionkit.cup import SuctionCup
 from suctionkit.errors import ConfigError, PlannerInputError
 from suctionkit.grasp import SuctionGrasps
 
@@ -409,7 +410,8 @@ def test_wrench_resistance_top_centre_holds_edges_do_not_and_ties_prefer_low_str
 
 
 def test_robust_wrench_resistance_prefers_the_box_centre(box_obs, sphere_obs):
-    p = planners.create("robust_wrench_resistance", num_candidates=300)
+    # The paper's cup: the edge and centre numbers below are derived from its constants.
+    p = planners.create("robust_wrench_resistance", num_candidates=300, cup=SuctionCup.paper())
     plan = p.plan(box_obs, rng=8)
     q = plan.candidates.qualities
     # Values are fractions of the 10 perturbed samples.
@@ -527,11 +529,18 @@ def test_wrench_planners_can_hold_the_objects_own_mass(box_obs):
         object_model=box_obs.object_model.with_mass(0.1),
         T_world_object=box_obs.T_world_object,
     )
-    assert planners.create("wrench_resistance").score(light, off)[0] == 0.0  # 1 kg
-    assert planners.create("wrench_resistance", mass_kg="object").score(light, off)[0] == 1.0
-    assert planners.create("wrench_resistance", mass_kg=0.1).score(light, off)[0] == 1.0
-    rwr_1kg = planners.create("robust_wrench_resistance").score(light, off)[0]
-    rwr_own = planners.create("robust_wrench_resistance", mass_kg="object").score(light, off)[0]
+    paper = SuctionCup.paper()  # the limit above is the paper's kappa
+
+    def wr(**kw):
+        return planners.create("wrench_resistance", cup=paper, **kw).score(light, off)[0]
+
+    def rwr(**kw):
+        return planners.create("robust_wrench_resistance", cup=paper, **kw).score(light, off)[0]
+
+    assert wr() == 0.0  # 1 kg
+    assert wr(mass_kg="object") == 1.0
+    assert wr(mass_kg=0.1) == 1.0
+    rwr_1kg, rwr_own = rwr(), rwr(mass_kg="object")
     assert rwr_1kg == 0.0 and rwr_own >= 0.5
     with pytest.raises(ValueError, match="object"):
         planners.create("wrench_resistance", mass_kg="heavy")
