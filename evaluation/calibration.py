@@ -228,6 +228,7 @@ def load_calibration_trials(paths) -> tuple[CalibrationTrials, dict, list]:
         A record without ``success`` or a ``grasp`` with ``point`` and ``approach``.
     """
     cache: dict = {}
+    checked: set = set()
     rows: dict = {}
     files = []
     refs: set = set()
@@ -243,7 +244,10 @@ def load_calibration_trials(paths) -> tuple[CalibrationTrials, dict, list]:
                 log.warning("%s line %d is not JSON (a truncated last line?); skipped", path, i + 1)
                 continue
             count += 1
-            check_validation_object(rec)
+            where = (rec.get("mesh"), rec.get("object_set"), rec.get("object"))
+            if where not in checked:
+                check_validation_object(rec)
+                checked.add(where)
             grasp = rec.get("grasp")
             if grasp is None:
                 continue

@@ -70,20 +70,18 @@ DOWN = np.array([0.0, 0.0, -1.0])
 
 
 def _is_contact_model(value) -> bool:
-    """Whether ``value`` can be read as a contact model (see ``contact_model``)."""
+    """Whether ``value`` can be read as a contact model (see ``contact_model``); a file or dict
+    with an unknown key or a bad value raises its own ConfigError, which names it."""
     from pathlib import Path
 
     from suctionkit.contact.model import ContactModel, as_contact_model
 
     if value is None or isinstance(value, ContactModel):
         return True
-    if isinstance(value, (str, Path)):
-        return Path(value).is_file()
-    try:
+    if isinstance(value, (str, Path, dict)):
         as_contact_model(value)
-    except ConfigError:
-        return False
-    return True
+        return True
+    return False
 
 
 def compute_reachable(

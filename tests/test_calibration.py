@@ -204,8 +204,12 @@ def test_contact_model_reaches_the_known_model_planners(tmp_path, box):
         planners.create(
             "robust_wrench_resistance", contact_model=str(weak), num_samples=3
         )._score_object(obs, grasps)
-    with pytest.raises(ConfigError, match="contact_model"):
+    with pytest.raises(ConfigError, match="missing.json"):
         planners.create("pc3d", contact_model=str(tmp_path / "missing.json"))
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"cup": {"vacuum": 1.0}}))
+    with pytest.raises(ConfigError, match="vacuum"):
+        planners.create("spring_stretch", contact_model=str(bad))
 
 
 def test_contact_model_on_the_evaluate_and_dataset_command_lines(tmp_path):
