@@ -515,7 +515,10 @@ class RobustWrenchResistancePlanner(KnownModelPlanner):
     Parameters
     ----------{common}
     num_samples : int
-        Perturbed samples per grasp (the authors' code: 10).
+        Perturbed samples per grasp. 40, the calibration's best point
+        (``docs/results/calibration.json``, ``suctionkit calibrate`` on known-random trials of
+        90 seed-2 validation objects): held-out AP 0.846 against 0.815 at the authors' 10, for
+        1.07 against 0.39 ms per grasp, which planning one scene affords.
     seed : int
         Seed of the perturbation samples (see the module docstring).
     perturbations : suctionkit.contact.Perturbations, optional
@@ -537,7 +540,7 @@ class RobustWrenchResistancePlanner(KnownModelPlanner):
         visibility_tolerance_m: float = 1e-3,
         cup=None,
         contact_model=None,
-        num_samples: int = 10,
+        num_samples: int = 40,
         seed: int = 0,
         perturbations=None,
         mass_kg: float | str | None = None,

@@ -411,7 +411,9 @@ def test_wrench_resistance_top_centre_holds_edges_do_not_and_ties_prefer_low_str
 
 def test_robust_wrench_resistance_prefers_the_box_centre(box_obs, sphere_obs):
     # The paper's cup: the edge and centre numbers below are derived from its constants.
-    p = planners.create("robust_wrench_resistance", num_candidates=300, cup=SuctionCup.paper())
+    p = planners.create(
+        "robust_wrench_resistance", num_candidates=300, cup=SuctionCup.paper(), num_samples=10
+    )
     plan = p.plan(box_obs, rng=8)
     q = plan.candidates.qualities
     # Values are fractions of the 10 perturbed samples.

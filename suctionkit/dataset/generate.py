@@ -112,6 +112,10 @@ GRASP_SOURCE_NOTES = {
 }
 
 
+DEFAULT_NUM_ROBUST_SAMPLES = 25
+"""J of the dataset's labels (see ``DatasetConfig.num_robust_samples``)."""
+
+
 @dataclass(frozen=True)
 class DatasetConfig(ConfigMixin):
     """Settings of a generation run (all of them go into ``config.json``; resume must match).
@@ -125,7 +129,12 @@ class DatasetConfig(ConfigMixin):
     images_per_pose : int
         Rendered images per stable pose (K).
     num_robust_samples : int
-        J perturbed samples per grasp for the robust wrench resistance (authors' code: 10).
+        J perturbed samples per grasp for the robust wrench resistance. 25, not the authors'
+        10: with the calibrated cup, two independent draws of the label disagree on 17.5 % of
+        the grasps either labels positive at J = 10, 11.6 % at 25 and 8.9 % at 50, for 0.15,
+        0.33 and 0.65 ms per grasp (``python scripts/label_repeatability.py --samples 10,25,50
+        --objects 12``, 3,000 grasps on seed-2 validation objects,
+        ``docs/results/label_repeatability.json``); 25 keeps generation near 2,000 datapoints/s.
     target_mass_kg : float
         Mass whose weight is the target wrench (authors' code: 1 kg).
     max_approach_angle_deg : float
@@ -175,7 +184,7 @@ class DatasetConfig(ConfigMixin):
     grasps_per_object: int = 250
     stable_poses: int = 5
     images_per_pose: int = 5
-    num_robust_samples: int = 10
+    num_robust_samples: int = DEFAULT_NUM_ROBUST_SAMPLES
     target_mass_kg: float = TARGET_MASS_KG
     max_approach_angle_deg: float = 30.0
     occlusion_tolerance_m: float = 0.003
@@ -235,7 +244,7 @@ class DatasetConfig(ConfigMixin):
             clash = [
                 name
                 for name, default in (
-                    ("num_robust_samples", 10),
+                    ("num_robust_samples", DEFAULT_NUM_ROBUST_SAMPLES),
                     ("target_mass_kg", TARGET_MASS_KG),
                 )
                 if getattr(self, name) != default
