@@ -145,7 +145,7 @@ class EvaluationConfig(ConfigMixin):
         Classification accuracy predicts success iff quality > this.
     repair : str
         How far the mesh loader may repair objects (``suctionkit.repair.REPAIR_MODES``:
-        ``strict``, ``auto``, ``hull``); matters for folders of your own meshes.
+        ``strict``, ``auto``, ``remesh``, ``hull``); matters for folders of your own meshes.
     """
 
     protocols: tuple[str, ...] = ("novel",)

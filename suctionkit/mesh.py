@@ -266,6 +266,12 @@ def _next_option(repair: str) -> str:
         return "repair='auto' (--repair auto) fills holes and unites parts"
     if repair == "auto":
         return (
+            "repair='remesh' (--repair remesh) rebuilds a closed surface from an open, panelled "
+            "or self-intersecting model; repair='hull' (--repair hull) accepts its convex hull; "
+            "require_closed=False with mass_kg accepts an open surface"
+        )
+    if repair == "remesh":
+        return (
             "repair='hull' (--repair hull) accepts its convex hull; require_closed=False with "
             "mass_kg accepts an open surface"
         )
@@ -298,11 +304,13 @@ def load_object(
         Raise :class:`MeshError` if the mesh is not a closed volume after repair.
     compute_poses : bool
         Compute stable poses (fast: they use a decimated convex hull).
-    repair : {"strict", "auto", "hull"}
+    repair : {"strict", "auto", "remesh", "hull"}
         How far the repair ladder of :mod:`suctionkit.repair` may go: ``"strict"`` only
-        lossless clean-up, ``"auto"`` (default) also fills holes and makes the mesh manifold
-        (uniting overlapping parts), ``"hull"`` also falls back to the convex hull. No step
-        ever turns a closed mesh into an open one; the steps taken are in ``repairs``.
+        lossless clean-up, ``"auto"`` (default) also fills holes of any size and makes the mesh
+        manifold (uniting overlapping parts), ``"remesh"`` also rebuilds a closed surface from
+        an open, panelled or self-intersecting model, ``"hull"`` also falls back to the convex
+        hull. No step ever turns a closed mesh into an open one; the steps taken, with the
+        volume where a step changes it, are in ``repairs``.
 
     Raises
     ------

@@ -87,12 +87,19 @@ def test_bad_manifest_entries_name_the_problem(folder, entry, message):
         load_object_folder(folder)
 
 
+def _two_sheets():
+    """Two separate flat sheets at right angles: no repair below 'hull' makes them a volume."""
+    return trimesh.Trimesh(
+        [[0.01, 0, 0], [0.1, 0, 0], [0.1, 0.1, 0], [0.01, 0.1, 0],
+         [0, 0, 0.01], [0, 0.1, 0.01], [0, 0.1, 0.1], [0, 0, 0.1]],
+        [[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]],
+        process=False,
+    )  # fmt: skip
+
+
 def test_a_folder_without_a_loadable_mesh_lists_every_reason(tmp_path):
     (tmp_path / "a.stl").write_bytes(b"garbage")
-    box = trimesh.creation.box((0.1, 0.1, 0.01))
-    top, side = box.face_normals[:, 2] > 0.5, box.face_normals[:, 0] > 0.5
-    open_box = trimesh.Trimesh(box.vertices, box.faces[~(top | side)], process=False)
-    open_box.export(tmp_path / "b.obj")  # a hole that no repair below 'hull' closes
+    _two_sheets().export(tmp_path / "b.obj")  # no repair below 'hull' closes it
     with pytest.raises(ObjectSetError, match=r"(?s)no mesh.*a\.stl.*b\.obj"):
         load_object_folder(tmp_path)
     empty = tmp_path / "empty"
@@ -104,11 +111,7 @@ def test_a_folder_without_a_loadable_mesh_lists_every_reason(tmp_path):
 
 
 def test_repair_mode_reaches_the_folder(tmp_path):
-    box = trimesh.creation.box((0.1, 0.1, 0.01))
-    top, side = box.face_normals[:, 2] > 0.5, box.face_normals[:, 0] > 0.5
-    trimesh.Trimesh(box.vertices, box.faces[~(top | side)], process=False).export(
-        tmp_path / "open.obj"
-    )
+    _two_sheets().export(tmp_path / "open.obj")
     _write(tmp_path / "ok.stl", trimesh.creation.box((0.05, 0.05, 0.05)))
     assert load_object_folder(tmp_path).names == ("ok",)
     hull = load_object_folder(tmp_path, repair="hull")

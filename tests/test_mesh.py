@@ -68,11 +68,15 @@ def test_bad_meshes_name_the_file(tmp_path):
 
 
 def test_open_surface_is_rejected_for_volume(tmp_path):
-    box = trimesh.creation.box((0.1, 0.1, 0.01))
-    # Drop the top and one side (4 triangles): a hexagonal hole fill_holes cannot close.
-    top = box.face_normals[:, 2] > 0.5
-    side = box.face_normals[:, 0] > 0.5
-    opened = trimesh.Trimesh(box.vertices, box.faces[~(top | side)], process=False)
+    # Two separate flat sheets at right angles (an L with a gap at the corner): no hole filler
+    # closes a flat sheet into a volume, no inside test finds one between them; only their
+    # convex hull (a wedge) is a volume.
+    opened = trimesh.Trimesh(
+        [[0.01, 0, 0], [0.1, 0, 0], [0.1, 0.1, 0], [0.01, 0.1, 0],
+         [0, 0, 0.01], [0, 0.1, 0.01], [0, 0.1, 0.1], [0, 0, 0.1]],
+        [[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]],
+        process=False,
+    )  # fmt: skip
     path = tmp_path / "open.obj"
     opened.export(path)
     with pytest.raises(MeshError, match="closed volume"):

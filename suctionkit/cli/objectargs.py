@@ -9,8 +9,10 @@ from suctionkit.repair import DEFAULT_REPAIR, REPAIR_MODES
 
 REPAIR_HELP = (
     "how far the mesh loader may repair a mesh: strict (lossless clean-up only), auto (also fill "
-    "holes, weld cracks, make manifold and unite parts; the default), hull (also fall back to "
-    "the convex hull). No step ever opens a closed mesh; the steps taken are logged"
+    "holes of any size, weld cracks, make manifold and unite parts; the default), remesh (also "
+    "rebuild a closed surface from an open, panelled or self-intersecting model, at cells a "
+    "quarter of the cup radius), hull (also fall back to the convex hull). No step ever opens a "
+    "closed mesh; the steps taken are logged"
 )
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from suctionkit.errors import MeshError, ObjectSetError
-from suctionkit.repair import DEFAULT_REPAIR
+from suctionkit.repair import DEFAULT_REPAIR, REPAIR_MODES
 
 log = logging.getLogger(__name__)
 
@@ -182,11 +182,15 @@ def create_urdf_object(
 
     data = Path(params["data_root"])
     reasons = []
-    # A closed collision geometry is a better object than the convex hull of an open visual
-    # one: the hull is only tried once neither geometry closes under "auto".
-    attempts = [(kind, "auto" if repair == "hull" else repair) for kind in ("visual", "collision")]
-    if repair == "hull":
-        attempts += [("visual", "hull"), ("collision", "hull")]
+    # A closed collision geometry is a better object than a rebuilt surface or the convex hull
+    # of an open visual one: remesh and hull are each tried only once neither geometry closes
+    # under the rung below.
+    first = min(REPAIR_MODES.index(repair), REPAIR_MODES.index("auto"))
+    attempts = [
+        (kind, mode)
+        for mode in REPAIR_MODES[first : REPAIR_MODES.index(repair) + 1]
+        for kind in ("visual", "collision")
+    ]
     for kind, mode in attempts:
         entries = params.get(kind, [])
         if not entries:
