@@ -447,3 +447,68 @@ def test_centroid_distance_input_is_learned_and_required(tiny_dataset, tmp_path)
     flipped, noisy = symmetrize(images_t, poses_t, g)[1], add_depth_noise(images_t, poses_t, g)[1]
     for out_poses in (flipped, noisy):
         assert torch.equal(out_poses[:, 2], poses_t[:, 2])
+
+
+def test_cli_analyze_prints_ap_and_writes_json_and_plots(tiny_dataset, tmp_path, capsys):
+    from suctionkit.cli import main
+
+    run = tmp_path / "run"
+    train(tiny_dataset, run, TrainConfig(epochs=2, seed=1, num_threads=1))
+    (tiny_dataset / "objects.json").write_text(
+        json.dumps(
+            {"objects": [{"label": i, "name": f"thing{i}", "class": ("basic", "typical")[i % 2]}
+                         for i in range(30)]}
+        )
+    )
+    out = tmp_path / "analysis"
+    argv = ["analyze", "--weights", str(run / "model"), "--dataset", str(tiny_dataset)]
+    assert main(argv + ["--split", "object_wise", "--out", str(out), "--threads", "1"]) == 0
+    printed = capsys.readouterr().out
+    assert "AP 0." in printed and "class basic" in printed and "class typical" in printed
+    result = json.loads((out / "analysis.json").read_text())
+    assert (out / "pr.png").stat().st_size > 0 and (out / "calibration.png").stat().st_size > 0
+    overall = result["overall"]
+    _, val = open_dataset_split(tiny_dataset, "object_wise")
+    assert overall["count"] == len(val)
+    assert overall["always_negative_accuracy"] == pytest.approx(1 - overall["positive_rate"])
+    assert result["threshold"] == 0.2 and result["threshold_source"] == "model card"
+    assert sum(m["count"] for m in result["per_class"].values()) == len(val)
+    assert sum(m["count"] for m in result["per_object"].values()) == len(val)
+    assert all(name.startswith("thing") for name in result["per_object"])
+    assert sum(overall["calibration"]["count"]) == len(val)
+    # The same figures as the training run's own object-wise validation.
+    card = load_card(run / "model")
+    assert overall["accuracy"] == pytest.approx(card["metrics"]["val_accuracy"]["object_wise"])
+    assert overall["ap"] == pytest.approx(card["metrics"]["val_ap"]["object_wise"])
+    assert main(argv[:-1] + [str(tmp_path / "nope")]) == 2
+    assert "is not a folder" in capsys.readouterr().err
+
+
+def open_dataset_split(root, name):
+    from suctionkit.dataset import open_dataset
+
+    return open_dataset(root).split(name)
+
+
+def test_analyze_reads_the_authors_layout_without_objects_or_seal(tmp_path):
+    from suctionkit.dataset import open_dataset, write_dataset
+    from suctionkit.learn.analysis import analyze_model, compute_calibration, save_analysis
+
+    ours = open_dataset(make_tiny_dataset(tmp_path / "ours", n=300))
+    arrays = {f: ours.load_field(f) for f in ours.fields if f != "seal"}
+    splits = {name: ours.split(name) for name in ("image_wise", "object_wise")}
+    write_dataset(tmp_path / "authors", arrays, {"dataset_dir": "x"}, 1000, splits)
+    run = tmp_path / "run"
+    train(tmp_path / "ours", run, TrainConfig(epochs=1, num_threads=1))
+    result = analyze_model(run / "model.safetensors", tmp_path / "authors", threshold=0.3)
+    assert result["overall"]["count"] == 300 and result["threshold_source"] == "option"
+    assert "no seal field" in result["label_rule"]
+    assert set(result["per_class"]) == {"unknown"} and "object_0" in result["per_object"]
+    labels = (arrays["robust_suction_wrench_resistance"] > 0.3).astype(int)
+    assert result["overall"]["positive_rate"] == pytest.approx(labels.mean())
+    assert save_analysis(result, tmp_path / "a")[0].name == "analysis.json"
+    cal = compute_calibration(np.array([0.05, 0.15, 0.95, 0.95]), np.array([0, 1, 1, 1]))
+    assert cal["count"][:2] == [1, 1] and cal["count"][-1] == 2
+    assert cal["ece"] == pytest.approx((0.05 + 0.85 + 2 * 0.05) / 4)
+    with pytest.raises(ConfigError, match="no split 'nope'|unknown"):
+        analyze_model(run / "model", tmp_path / "authors", split="nope")

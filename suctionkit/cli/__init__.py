@@ -21,6 +21,7 @@ COMMANDS = {
     "objects": ("suctionkit.cli.objects", "generate, list and show object sets"),
     "dataset": ("suctionkit.cli.dataset", "generate, describe and show Dex-Net 3.0 datasets"),
     "train": ("suctionkit.cli.train", "train a GQ-CNN on a tensor dataset"),
+    "analyze": ("suctionkit.cli.analyze", "score a GQ-CNN checkpoint on a tensor dataset"),
 }
 
 
