@@ -2,9 +2,9 @@
 
 With no arguments: the bundled Basic, Typical and Adversarial object sets, every registered
 planner, the novel-object protocol, 3 trials per object, a report in
-``results/evaluate-<UTC time>``. Measured on the project's 2-core machine: 2 trials per object
-(1008 trials with the 7 built-in planners) took 80 s in one process, so 3 take about 2 minutes
-and leave room within ten minutes for slower (learned) planners and busier machines.
+``results/evaluate-<UTC time>``. The default trial count is sized so that the heuristic
+planners finish in minutes on the project's 2-core machine and slower (learned) planners and
+busier machines stay within about ten; ``report.md`` counts the trials of each planner.
 """
 
 from __future__ import annotations
@@ -123,8 +123,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="N",
         help=f"trials per object (novel) or per object and stable pose (known-model); default "
-        f"{DEFAULT_TRIALS}: the three bundled sets with the 7 built-in planners in about 2 "
-        "minutes on two cores, within 10 with slower learned planners (the paper: 5 per object)",
+        f"{DEFAULT_TRIALS}: the three bundled sets with every registered planner in minutes on "
+        "two cores (report.md counts each planner's trials; the paper: 5 per object)",
     )
     parser.add_argument(
         "--seed", type=_nonnegative_int, default=None, metavar="S", help="default 0"
