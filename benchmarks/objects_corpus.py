@@ -3,7 +3,7 @@ which repairs they needed, and why the rest are refused (per repair mode).
 
 Run::
 
-    python benchmarks/objects_corpus.py [--repair strict auto hull]
+    python benchmarks/objects_corpus.py [--repair strict auto remesh hull]
 
 Prints a table and writes ``benchmarks/results/objects_corpus.json``. Stable poses are not
 computed (they do not affect whether a mesh loads).
@@ -22,6 +22,7 @@ from pathlib import Path
 from suctionkit.errors import MeshError
 from suctionkit.mesh import load_object
 from suctionkit.objects.pybullet import list_urdf_meshes, load_pybullet_objects
+from suctionkit.repair import REPAIR_MODES
 
 RESULTS = Path(__file__).resolve().parent / "results" / "objects_corpus.json"
 
@@ -86,7 +87,7 @@ def run_objects(repair: str) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--repair", nargs="+", default=["strict", "auto", "hull"])
+    parser.add_argument("--repair", nargs="+", choices=REPAIR_MODES, default=list(REPAIR_MODES))
     args = parser.parse_args()
     results = {"machine": platform.platform(), "modes": {}}
     print(f"{'repair':8} {'meshes':>6} {'closed':>6} {'repaired':>8} {'refused':>7} {'s':>5}")
