@@ -29,6 +29,8 @@ RESULTS = Path(__file__).resolve().parent / "results" / "objects_corpus.json"
 
 def _kind(step: str) -> str:
     """A repair step without its numbers ("merged 12 duplicate vertices" -> "merged N ...")."""
+    step = re.sub(r"\d+x\d+x\d+", "NxNxN", step)  # remesh grid sizes
+    step = re.sub(r"[+-]\d+(\.\d+)? %", "N %", step)  # volume changes, either sign
     return re.sub(r"(?<![a-z])\d+(\.\d+)?(e-?\d+)?(?![a-z])", "N", step)
 
 
