@@ -25,6 +25,7 @@ COMMANDS = {
         "suctionkit.cli.calibrate",
         "fit the contact model's parameters to executed grasps (highest AP)",
     ),
+    "analyze": ("suctionkit.cli.analyze", "score a GQ-CNN checkpoint on a tensor dataset"),
 }
 
 
