@@ -541,3 +541,10 @@ def test_random_urdfs_refused_before_now_load_under_auto(index):
     assert obj.trimesh.is_watertight and obj.trimesh.volume > 0
     mesh = load_mesh(mesh_file, scale=0.015, compute_poses=False)
     assert mesh.trimesh.is_watertight and mesh.trimesh.volume > 0
+
+
+def test_pybullet_test_set_is_random_urdfs_900_to_999():
+    pytest.importorskip("pybullet_data")
+    held_out = load_object_set("pybullet-test")
+    assert held_out.name == "pybullet-test"
+    assert held_out.names == tuple(f"random_{i:03d}" for i in range(900, 1000))

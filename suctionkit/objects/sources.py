@@ -26,7 +26,10 @@ from suctionkit.objects.pybullet import (
 from suctionkit.objects.spec import ObjectSet, ObjectSpec, load_spec
 from suctionkit.repair import DEFAULT_REPAIR
 
-OBJECT_SET_NAMES = (*OBJECT_CLASSES, IMPOSSIBLE, "all", "pybullet")
+OBJECT_SET_NAMES = (*OBJECT_CLASSES, IMPOSSIBLE, "all", "pybullet", "pybullet-test")
+PYBULLET_TEST_RANGE = range(900, 1000)
+"""``random_urdfs`` held out as test objects (the ``pybullet-test`` set); 000-799 train and
+800-899 validate."""
 """Named object sets; any existing folder path is accepted too (see
 :mod:`suctionkit.objects.folder`)."""
 
@@ -35,14 +38,15 @@ def available_object_sets() -> list[str]:
     """Names understood by :func:`load_object_set` (besides folder paths).
 
     ``"basic"``, ``"typical"``, ``"adversarial"`` (bundled), ``"impossible"`` (bundled objects
-    with no grasp the judge accepts), ``"all"`` (the three bundled classes together) and
-    ``"pybullet"`` (objects shipped with pybullet, when it is installed).
+    with no grasp the judge accepts), ``"all"`` (the three bundled classes together),
+    ``"pybullet"`` (objects shipped with pybullet, when it is installed) and ``"pybullet-test"``
+    (its ``random_urdfs`` 900-999, held out as test objects).
     """
     names = [*OBJECT_CLASSES, IMPOSSIBLE, "all"]
     try:
         import pybullet_data  # noqa: F401
 
-        names.append("pybullet")
+        names.extend(["pybullet", "pybullet-test"])
     except ImportError:
         pass
     return names
@@ -71,6 +75,9 @@ def load_object_set(
     name = str(name)
     if name == "pybullet":
         return load_pybullet_objects(repair=repair)
+    if name == "pybullet-test":
+        held_out = [f"random_{i:03d}" for i in PYBULLET_TEST_RANGE]
+        return ObjectSet(name, load_pybullet_objects(names=held_out, repair=repair).specs)
     if name in OBJECT_SET_NAMES:
         return load_bundled_set(name, root, repair)
     if is_object_folder(name) or "/" in name or name.startswith("."):
