@@ -26,9 +26,9 @@ def _object_window(scene: Scene, intrinsics: CameraIntrinsics, T_camera_world: n
     """Pixel window ``(v0, v1, u0, u1)`` (half-open) bounding the projected objects, or the whole
     image when a bounding box reaches behind the camera; None when no object can be seen."""
     H, W = intrinsics.shape
-    if len(scene) == 0:
+    if len(scene) == 0 and len(scene.fixtures) == 0:
         return None
-    b = scene.bounds_world  # (K, 2, 3)
+    b = np.concatenate([scene.bounds_world, scene.fixtures])  # (K + B, 2, 3)
     idx = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)])
     corners = np.stack([b[:, idx[:, 0], 0], b[:, idx[:, 1], 1], b[:, idx[:, 2], 2]], -1)
     corners_cam = transform_points(T_camera_world, corners.reshape(-1, 3))
@@ -149,7 +149,11 @@ def render_depth(
         sub = depth[v0:v1, u0:u1]
         nearer = t_hit < sub  # the object in front of the table (inf where missed)
         sub[nearer] = t_hit[nearer]
-        mask[v0:v1, u0:u1] = nearer
+        if len(scene.fixtures):  # fixtures (ids K on) are seen, but are not objects
+            ids = hits["geometry_ids"].numpy().reshape(v1 - v0, u1 - u0)
+            mask[v0:v1, u0:u1] = nearer & (ids < len(scene))
+        else:
+            mask[v0:v1, u0:u1] = nearer
         if compute_normals and nearer.any():
             n_world = hits["primitive_normals"].numpy()[nearer.reshape(-1)]
             d_hit = dirs[nearer.reshape(-1)]

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
@@ -30,11 +30,16 @@ class Scene:
         ``T_world_object`` of each object.
     table_size_m : (2,) float or None
         Extent of the table rectangle centred at the world origin; None for no table.
+    fixtures : (B, 2, 3) float64
+        Static axis-aligned boxes (min, max corner, world frame) that the camera sees but that
+        are not objects: a bin's walls (:mod:`suctionkit.heap`). Rendered, never in the object
+        mask. Empty by default.
     """
 
     objects: tuple[ObjectModel, ...]
     poses: np.ndarray
     table_size_m: tuple[float, float] | None = TABLE_SIZE_M
+    fixtures: np.ndarray = field(default_factory=lambda: np.zeros((0, 2, 3)))
 
     def __post_init__(self) -> None:
         objects = tuple(self.objects)
@@ -49,8 +54,12 @@ class Scene:
             )
         if not np.all(np.isfinite(poses)):
             raise ConfigError("Scene.poses must be finite (4, 4) transforms")
+        fixtures = np.asarray(self.fixtures, dtype=np.float64).reshape(-1, 2, 3)
+        if not (np.all(np.isfinite(fixtures)) and np.all(fixtures[:, 1] > fixtures[:, 0])):
+            raise ConfigError("Scene.fixtures must be finite (B, 2, 3) boxes with min < max")
         object.__setattr__(self, "objects", objects)
         object.__setattr__(self, "poses", poses)
+        object.__setattr__(self, "fixtures", fixtures)
         if self.table_size_m is not None:
             size = tuple(float(s) for s in np.broadcast_to(self.table_size_m, (2,)))
             if not all(np.isfinite(s) and s > 0 for s in size):
@@ -79,8 +88,8 @@ class Scene:
     @cached_property
     def raycasting_scene(self):
         """An Open3D ``RaycastingScene`` of the objects in the world frame (geometry id ``k``
-        for object ``k``), built once per scene. The table is not in it: renderers intersect
-        the plane z = 0 analytically."""
+        for object ``k``), then the fixtures (ids ``K`` on), built once per scene. The table is
+        not in it: renderers intersect the plane z = 0 analytically."""
         import open3d as o3d
 
         scene = o3d.t.geometry.RaycastingScene()
@@ -89,10 +98,23 @@ class Scene:
                 o3d.core.Tensor(self.vertices_world(i).astype(np.float32)),
                 o3d.core.Tensor(obj.faces.astype(np.uint32)),
             )
+        for vertices, faces in (_box_triangles(box) for box in self.fixtures):
+            scene.add_triangles(
+                o3d.core.Tensor(vertices.astype(np.float32)), o3d.core.Tensor(faces)
+            )
         return scene
 
 
-def create_scene(obj, T_world_object, table_size_m=TABLE_SIZE_M) -> Scene:
+def _box_triangles(box: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(vertices (8, 3), faces (12, 3) uint32)`` of an axis-aligned box ``(min, max)``."""
+    import trimesh
+
+    lo, hi = box
+    mesh = trimesh.creation.box(extents=hi - lo)
+    return np.asarray(mesh.vertices) + (lo + hi) / 2, np.asarray(mesh.faces, dtype=np.uint32)
+
+
+def create_scene(obj, T_world_object, table_size_m=TABLE_SIZE_M, fixtures=None) -> Scene:
     """A scene of one object (or a sequence of objects) at the given pose(s).
 
     Parameters
@@ -100,9 +122,12 @@ def create_scene(obj, T_world_object, table_size_m=TABLE_SIZE_M) -> Scene:
     obj : ObjectModel or sequence of ObjectModel
     T_world_object : (4, 4) or (K, 4, 4) float
     table_size_m : (2,) float or None
+    fixtures : (B, 2, 3) float, optional
+        Static boxes (a bin's walls).
     """
     objects = (obj,) if isinstance(obj, ObjectModel) else tuple(obj)
-    return Scene(objects, np.asarray(T_world_object, dtype=np.float64), table_size_m)
+    fixtures = np.zeros((0, 2, 3)) if fixtures is None else fixtures
+    return Scene(objects, np.asarray(T_world_object, dtype=np.float64), table_size_m, fixtures)
 
 
 def sample_object_pose(

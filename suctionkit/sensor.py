@@ -96,8 +96,43 @@ def sample_depth_image(
         Noisy depth with intrinsics, camera pose and the object mask; no normals.
     T_world_camera : (4, 4) float64
     """
-    from suctionkit.render import render_depth
     from suctionkit.scene import create_scene
+
+    scene = create_scene(obj, np.asarray(T_world_object, dtype=np.float64))
+    return sample_scene_depth_image(
+        scene, intrinsics, noise, camera_rng, noise_rng, T_world_camera
+    )
+
+
+def sample_scene_depth_image(
+    scene,
+    intrinsics: CameraIntrinsics,
+    noise: DepthNoise,
+    camera_rng: np.random.Generator,
+    noise_rng: np.random.Generator,
+    T_world_camera: np.ndarray | None = None,
+    camera_radius_m: tuple[float, float] = (0.5, 0.7),
+):
+    """Render a whole :class:`~suctionkit.scene.Scene` (one object, or a heap in a bin with its
+    walls) and add the sensor's noise; :func:`sample_depth_image` for a scene.
+
+    Parameters
+    ----------
+    scene : Scene
+    intrinsics, noise, camera_rng, noise_rng, T_world_camera
+        As for :func:`sample_depth_image`.
+    camera_radius_m : (2,) float
+        Range of the drawn camera's distance to the world origin (the paper's 0.5-0.7 m by
+        default; a bin's camera stands farther back to see the whole bin).
+
+    Returns
+    -------
+    depth : DepthImage
+        Noisy depth with intrinsics, camera pose and the object mask (objects only, never
+        fixtures); no normals.
+    T_world_camera : (4, 4) float64
+    """
+    from suctionkit.render import render_depth
 
     if not isinstance(intrinsics, CameraIntrinsics):
         raise ConfigError(
@@ -109,8 +144,7 @@ def sample_depth_image(
             f"sample_depth_image: noise must be a DepthNoise, got {type(noise).__name__}"
         )
     if T_world_camera is None:
-        T_world_camera = sample_camera_poses(1, camera_rng)[0]
+        T_world_camera = sample_camera_poses(1, camera_rng, radius_m=tuple(camera_radius_m))[0]
     T_world_camera = np.asarray(T_world_camera, dtype=np.float64)
-    scene = create_scene(obj, np.asarray(T_world_object, dtype=np.float64))
     clean = render_depth(scene, intrinsics, T_world_camera, compute_normals=False)
     return apply_depth_noise(clean, noise_rng, noise), T_world_camera

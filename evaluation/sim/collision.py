@@ -8,12 +8,10 @@ triangle mesh instead, loaded as a separate static, non-colliding body.
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import json
 import logging
 import os
-import sys
 import tempfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -23,6 +21,7 @@ from scipy.spatial.transform import Rotation
 
 from suctionkit.config import ConfigMixin
 from suctionkit.geometry import compute_frames
+from suctionkit.native import silence_native_stdout  # noqa: F401 - re-exported
 
 log = logging.getLogger(__name__)
 
@@ -82,29 +81,6 @@ def compute_vhacd_key(vertices: np.ndarray, faces: np.ndarray, params: VhacdPara
     h.update(np.ascontiguousarray(faces, dtype=np.int64).tobytes())
     h.update(json.dumps(asdict(params), sort_keys=True).encode())
     return h.hexdigest()
-
-
-@contextlib.contextmanager
-def silence_native_stdout(fds: tuple[int, ...] = (1,)):
-    """Redirect file descriptors (default: stdout) to /dev/null while native code prints
-    (VHACD's progress, pybullet's ``argv[0]=`` on connect, its build time on import).
-    Python's own buffered output is flushed first."""
-    sys.stdout.flush()
-    sys.stderr.flush()
-    saved = []
-    try:
-        with open(os.devnull, "w") as devnull:
-            for fd in fds:
-                try:
-                    saved.append((fd, os.dup(fd)))
-                except OSError:  # pragma: no cover - descriptor not open
-                    continue
-                os.dup2(devnull.fileno(), fd)
-            yield
-    finally:
-        for fd, copy in saved:
-            os.dup2(copy, fd)
-            os.close(copy)
 
 
 def count_convex_parts(path: Path) -> int:
