@@ -79,17 +79,33 @@ class Observation:
         The known object, for known-model planners only (``Planner.requires_model``).
     T_world_object : (4, 4) float64 or None
         Pose of ``object_model`` in the world, for known-model planners only.
+    heap : bool
+        The scene may hold several objects (a bin; :mod:`suctionkit.heap`): planners segment
+        the object pixels into objects (:func:`suctionkit.segmentation.segment_objects`) and
+        judge each candidate by the object it lies on (e.g. that object's centroid). True
+        whenever ``bin_mask`` or ``object_models`` is given.
+    bin_mask : (H, W) bool or None
+        Pixels over the bin's floor (:func:`suctionkit.heap.compute_bin_mask`); object pixels
+        outside it (the walls, the table around the bin) are ignored.
+    object_models : tuple of ObjectModel or None
+        A heap's known objects, for known-model planners only; ``T_world_objects`` their poses.
+    T_world_objects : (K, 4, 4) float64 or None
 
     Examples
     --------
     >>> obs = Observation(depth)                                    # doctest: +SKIP
     >>> obs = Observation(depth, object_model=obj, T_world_object=T)  # doctest: +SKIP
+    >>> obs = Observation(depth, bin_mask=compute_bin_mask(depth, bin))  # a heap  # doctest: +SKIP
     """
 
     depth: DepthImage
     mask: np.ndarray | None = None
     object_model: ObjectModel | None = None
     T_world_object: np.ndarray | None = None
+    heap: bool = False
+    bin_mask: np.ndarray | None = None
+    object_models: tuple | None = None
+    T_world_objects: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         depth_m = getattr(self.depth, "depth_m", None)
@@ -109,6 +125,28 @@ class Observation:
         object.__setattr__(
             self, "T_world_object", _check_transform("T_world_object", self.T_world_object)
         )
+        if self.bin_mask is not None:
+            bin_mask = np.asarray(self.bin_mask)
+            if bin_mask.shape != depth_m.shape:
+                raise PlannerInputError(
+                    f"Observation.bin_mask has shape {bin_mask.shape}; it must match the depth "
+                    f"image {depth_m.shape}"
+                )
+            object.__setattr__(self, "bin_mask", bin_mask.astype(bool, copy=False))
+        if self.object_models is not None:
+            models = tuple(self.object_models)
+            poses = np.asarray(self.T_world_objects, dtype=np.float64).reshape(-1, 4, 4)
+            if len(poses) != len(models):
+                raise PlannerInputError(
+                    f"Observation has {len(models)} object_models but "
+                    f"{len(poses)} T_world_objects (one (4, 4) pose each)"
+                )
+            for k, T in enumerate(poses):
+                _check_transform(f"T_world_objects[{k}]", T)
+            object.__setattr__(self, "object_models", models)
+            object.__setattr__(self, "T_world_objects", poses)
+        if self.bin_mask is not None or self.object_models is not None:
+            object.__setattr__(self, "heap", True)
 
     @property
     def intrinsics(self):

@@ -133,6 +133,14 @@ class LearnedContext:
     ok: np.ndarray | None
     dense: object | None = None
     centroid: np.ndarray | None = None
+    cloud: object | None = None
+    """The :class:`~planners.pointcloud.ObjectCloud` (a heap's objects and their centroids)."""
+
+    def compute_centroids_at(self, points_camera: np.ndarray):
+        """The centroid of the object under each point: (N, 3) in a heap, else ``centroid``."""
+        if self.cloud is None or getattr(self.cloud, "labels", None) is None:
+            return self.centroid
+        return self.cloud.compute_centroids_at(points_camera)
 
     @property
     def is_empty(self) -> bool:
@@ -147,11 +155,11 @@ def compute_candidate_field(obs: Observation, max_approach_angle_deg: float, mar
     cloud = compute_object_cloud(obs)
     mask = cloud.mask
     if not mask.any():
-        return LearnedContext(mask, None, None, None, centroid=cloud.centroid)
+        return LearnedContext(mask, None, None, None, centroid=cloud.centroid, cloud=cloud)
     window, normals, ok = compute_candidate_window(
         obs.depth, mask, max_approach_angle_deg, margin_px
     )
-    return LearnedContext(mask, window, normals, ok, centroid=cloud.centroid)
+    return LearnedContext(mask, window, normals, ok, centroid=cloud.centroid, cloud=cloud)
 
 
 def grasps_at_pixels(obs: Observation, ctx: LearnedContext, rows, cols) -> SuctionGrasps:
@@ -269,8 +277,9 @@ class LearnedPlanner(Planner):
         camera = obs.to_frame(grasps, "camera")
         spec = model.spec
         thumbs, poses = network_inputs(
-            obs, camera, spec.crop_px, spec.input_px, spec.pose_inputs, context.centroid
-        )
+            obs, camera, spec.crop_px, spec.input_px, spec.pose_inputs,
+            context.compute_centroids_at(camera.points),
+        )  # fmt: skip
         q = predict_qualities(model, thumbs, poses)
         return q, {}
 
@@ -369,8 +378,9 @@ class GQCNNPlanner(LearnedPlanner):
         h, w = context.ok.shape
         for _ in range(int(self.num_iters)):
             thumbs, poses = network_inputs(
-                obs, grasps, spec.crop_px, spec.input_px, spec.pose_inputs, context.centroid
-            )
+                obs, grasps, spec.crop_px, spec.input_px, spec.pose_inputs,
+                context.compute_centroids_at(grasps.points),
+            )  # fmt: skip
             q = predict_qualities(model, thumbs, poses)
             num_elite = max(1, int(np.ceil(self.gmm_refit_p * len(q))))
             elite = np.argsort(-q, kind="stable")[:num_elite]
@@ -594,7 +604,7 @@ class FCGQCNNPlanner(LearnedPlanner):
         _, _, h, w = d.features.shape
         oi = np.clip(np.rint((i - half) / d.cell), 0, h - 1).astype(np.int64)
         oj = np.clip(np.rint((j - half) / d.cell), 0, w - 1).astype(np.int64)
-        poses = pose_inputs_of(at, fc.spec.pose_inputs, context.centroid)
+        poses = pose_inputs_of(at, fc.spec.pose_inputs, context.compute_centroids_at(camera.points))
         with torch.inference_mode():
             f = d.features[torch.from_numpy(k), :, torch.from_numpy(oi), torch.from_numpy(oj)]
             q = fc.head(f, torch.from_numpy(poses)).double().numpy()

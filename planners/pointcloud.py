@@ -272,27 +272,67 @@ class ObjectCloud:
     centroid : (3,) float64
         Mean of ``points`` (NaN when empty).
     tree : scipy.spatial.cKDTree or None
+    labels : (M,) int32 or None
+        Heaps only: the object (``1..n``, :func:`suctionkit.segmentation.segment_objects`) of
+        each point.
+    centroids : (n, 3) float64 or None
+        Heaps only: the mean of each object's points (row ``k`` for label ``k + 1``).
     """
 
     mask: np.ndarray
     points: np.ndarray
     centroid: np.ndarray
     tree: object | None
+    labels: np.ndarray | None = None
+    centroids: np.ndarray | None = None
 
     @property
     def is_empty(self) -> bool:
         return len(self.points) == 0
 
+    def compute_centroids_at(self, points: np.ndarray) -> np.ndarray:
+        """(N, 3) centroid of the object each of ``points`` (N, 3), camera frame, lies on: the
+        object of its nearest cloud point in a heap, else the one object's centroid."""
+        points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        if self.labels is None or self.is_empty:
+            return np.broadcast_to(self.centroid, points.shape)
+        _, nearest = self.tree.query(points)
+        return self.centroids[self.labels[nearest] - 1]
+
 
 def compute_object_cloud(obs: Observation, rng: np.random.Generator | None = None) -> ObjectCloud:
     """Segment the object (``obs.object_mask`` or :func:`suctionkit.image.segment_object`)
-    and deproject its pixels. A scene with no object pixels gives an empty cloud."""
+    and deproject its pixels. A scene with no object pixels gives an empty cloud.
+
+    A heap (``obs.heap``) is segmented into objects
+    (:func:`suctionkit.segmentation.segment_objects` on ``obs.object_mask`` inside
+    ``obs.bin_mask``); the cloud then carries each point's object and each object's centroid."""
     from scipy.spatial import cKDTree
 
     from suctionkit.image import segment_object
 
     depth = obs.depth
     mask = obs.object_mask
+    if obs.heap:
+        from suctionkit.segmentation import segment_objects
+
+        segments = segment_objects(
+            depth, mask, obs.bin_mask, rng=np.random.default_rng(0) if rng is None else rng
+        )
+        rows, cols = np.nonzero(segments)
+        pixels = np.stack([cols, rows], axis=1).astype(np.float64)
+        points = obs.intrinsics.deproject(pixels, depth.depth_m[rows, cols]).reshape(-1, 3)
+        if len(points) == 0:
+            return ObjectCloud(segments > 0, points, np.full(3, np.nan), None)
+        labels = segments[rows, cols]
+        n = int(labels.max())
+        counts = np.bincount(labels, minlength=n + 1)[1:].astype(np.float64)
+        centroids = np.stack(
+            [np.bincount(labels, points[:, k], minlength=n + 1)[1:] for k in range(3)], axis=1
+        ) / np.maximum(counts, 1.0)[:, None]
+        return ObjectCloud(
+            segments > 0, points, points.mean(axis=0), cKDTree(points), labels, centroids
+        )
     if mask is None:
         try:
             mask = segment_object(depth, rng=np.random.default_rng(0) if rng is None else rng)
@@ -419,7 +459,8 @@ class PointCloudPlanner(Planner):
         )
 
     def _centroid_distance(self, context: ObjectCloud, grasps_camera: SuctionGrasps):
-        return np.linalg.norm(grasps_camera.points - context.centroid, axis=1)
+        centroids = context.compute_centroids_at(grasps_camera.points)
+        return np.linalg.norm(grasps_camera.points - centroids, axis=1)
 
     def _score(self, obs, context: ObjectCloud, grasps):
         if context.is_empty:
