@@ -604,8 +604,8 @@ def _execute_lift(
     get_pose, get_velocity = c.getBasePositionAndOrientation, c.getBaseVelocity
     to_matrix, apply_torque = c.getMatrixFromQuaternion, c.applyExternalTorque
     change, step_simulation = c.changeConstraint, c.stepSimulation
-    constraint_state, contact_points = c.getConstraintState, c.getContactPoints
-    body, plane = world.object_id, world.plane_id
+    constraint_state, supported = c.getConstraintState, world.is_supported
+    body = world.object_id
     for k in range(n):
         if bellows:
             _, quat = get_pose(body)
@@ -657,8 +657,7 @@ def _execute_lift(
             # object hangs free, so loads are judged from lift-off on, over full filter
             # windows (no single-step release transients).
             # (Manifold points persist a few mm past separation; only pushing ones count.)
-            contacts = contact_points(body, plane)
-            if any(pt[9] > 0.0 for pt in contacts):
+            if supported():
                 continue
             first_free = k
             judged_from = next_judged = k + window - 1

@@ -159,6 +159,73 @@ def pq_to_pose(position, quaternion) -> np.ndarray:
     return make_transform(Rotation.from_quat(quaternion).as_matrix(), np.asarray(position))
 
 
+def create_dynamic_shape(client, obj: ObjectModel, cfg: WorldConfig) -> int:
+    """The dynamic collision shape of ``obj`` in ``client``: its convex decomposition (VHACD,
+    cached) or, for convex meshes and one-part decompositions, its exact hull."""
+    import pybullet
+
+    c = client
+    path = None
+    if cfg.collision == "vhacd" and not is_convex(obj.vertices, obj.faces):
+        path = load_convex_decomposition(obj.vertices, obj.faces, cfg.vhacd)
+        if path is None:
+            log.warning(
+                "%s: convex decomposition failed; simulating its convex hull instead "
+                "(concavities are filled)",
+                obj.name,
+            )
+    if path is not None and count_convex_parts(path) > 1:
+        return c.createCollisionShape(pybullet.GEOM_MESH, fileName=str(path))
+    # One part: the exact hull is tighter than VHACD's simplified one (at most
+    # ``max_vertices_per_hull`` vertices, which bulges past curved surfaces).
+    hull = obj.trimesh.convex_hull
+    return c.createCollisionShape(pybullet.GEOM_MESH, vertices=hull.vertices.tolist())
+
+
+def add_object_bodies(
+    client, obj: ObjectModel, cfg: WorldConfig
+) -> tuple[int, int, MassProperties]:
+    """Add ``obj`` to ``client`` twice: the dynamic body (convex parts, the mesh's mass
+    properties, ``cfg``'s contact parameters) and the static exact-mesh probe (parked 10 m
+    below the table). Collision filters are the caller's to set.
+
+    Returns
+    -------
+    object_id, probe_id : int
+    mass : MassProperties
+    """
+    import pybullet
+
+    c = client
+    mass = compute_mass_properties(obj)
+    inertial_pos, inertial_quat = pose_to_pq(mass.T_object_inertial)
+    object_id = c.createMultiBody(
+        baseMass=mass.mass_kg,
+        baseCollisionShapeIndex=create_dynamic_shape(c, obj, cfg),
+        baseInertialFramePosition=inertial_pos,
+        baseInertialFrameOrientation=inertial_quat,
+    )
+    # pybullet multiplies the two bodies' coefficients; the plane's are 1.
+    c.changeDynamics(
+        object_id,
+        -1,
+        localInertiaDiagonal=mass.principal_inertia.tolist(),
+        lateralFriction=cfg.object_table_friction,
+        rollingFriction=cfg.rolling_friction,
+        spinningFriction=cfg.spinning_friction,
+        restitution=cfg.restitution,
+        collisionMargin=cfg.collision_margin_m,
+    )
+    probe_shape = c.createCollisionShape(
+        pybullet.GEOM_MESH,
+        vertices=obj.vertices.tolist(),
+        indices=obj.faces.astype(np.int32).ravel().tolist(),
+        flags=pybullet.GEOM_FORCE_CONCAVE_TRIMESH,
+    )
+    probe_id = c.createMultiBody(0, probe_shape, basePosition=[0.0, 0.0, -10.0])
+    return object_id, probe_id, mass
+
+
 class SimWorld:
     """A table plane at z = 0 and one object, in a private pybullet DIRECT client.
 
@@ -198,58 +265,12 @@ class SimWorld:
         self.plane_id = c.createMultiBody(0, plane_shape)
         c.changeDynamics(self.plane_id, -1, lateralFriction=1.0, restitution=1.0)
 
-        self.mass = compute_mass_properties(obj)
-        T_oi = self.mass.T_object_inertial
-        inertial_pos, inertial_quat = pose_to_pq(T_oi)
-        self.object_id = c.createMultiBody(
-            baseMass=self.mass.mass_kg,
-            baseCollisionShapeIndex=self._create_dynamic_shape(),
-            baseInertialFramePosition=inertial_pos,
-            baseInertialFrameOrientation=inertial_quat,
-        )
-        # pybullet multiplies the two bodies' coefficients; the plane's are 1.
-        c.changeDynamics(
-            self.object_id,
-            -1,
-            localInertiaDiagonal=self.mass.principal_inertia.tolist(),
-            lateralFriction=cfg.object_table_friction,
-            rollingFriction=cfg.rolling_friction,
-            spinningFriction=cfg.spinning_friction,
-            restitution=cfg.restitution,
-            collisionMargin=cfg.collision_margin_m,
-        )
-        probe_shape = c.createCollisionShape(
-            pybullet.GEOM_MESH,
-            vertices=obj.vertices.tolist(),
-            indices=obj.faces.astype(np.int32).ravel().tolist(),
-            flags=pybullet.GEOM_FORCE_CONCAVE_TRIMESH,
-        )
-        self.probe_id = c.createMultiBody(0, probe_shape, basePosition=[0.0, 0.0, -10.0])
+        self.object_id, self.probe_id, self.mass = add_object_bodies(c, obj, cfg)
         for body in (self.plane_id, self.object_id):
             c.setCollisionFilterGroupMask(body, -1, DYNAMIC_GROUP, DYNAMIC_GROUP)
         # The probe's mask admits rays (group 1) but its group is outside every body's mask.
         c.setCollisionFilterGroupMask(self.probe_id, -1, PROBE_GROUP, DYNAMIC_GROUP)
         c.setCollisionFilterPair(self.probe_id, self.object_id, -1, -1, 0)
-
-    def _create_dynamic_shape(self) -> int:
-        import pybullet
-
-        obj, cfg, c = self.obj, self.config, self.client
-        path = None
-        if cfg.collision == "vhacd" and not is_convex(obj.vertices, obj.faces):
-            path = load_convex_decomposition(obj.vertices, obj.faces, cfg.vhacd)
-            if path is None:
-                log.warning(
-                    "%s: convex decomposition failed; simulating its convex hull instead "
-                    "(concavities are filled)",
-                    obj.name,
-                )
-        if path is not None and count_convex_parts(path) > 1:
-            return c.createCollisionShape(pybullet.GEOM_MESH, fileName=str(path))
-        # One part: the exact hull is tighter than VHACD's simplified one (at most
-        # ``max_vertices_per_hull`` vertices, which bulges past curved surfaces).
-        hull = obj.trimesh.convex_hull
-        return c.createCollisionShape(pybullet.GEOM_MESH, vertices=hull.vertices.tolist())
 
     # -- poses ---------------------------------------------------------------------------
 
@@ -308,6 +329,12 @@ class SimWorld:
     def step(self, n: int = 1) -> None:
         for _ in range(n):
             self.client.stepSimulation()
+
+    def is_supported(self) -> bool:
+        """Whether the table pushes on the object (after the last step). Manifold points
+        persist a few mm past separation; only pushing ones count."""
+        contacts = self.client.getContactPoints(self.object_id, self.plane_id)
+        return any(pt[9] > 0.0 for pt in contacts)
 
     def close(self) -> None:
         if self.client is not None:
