@@ -15,6 +15,7 @@ import numpy as np
 from evaluation.config import EvaluationConfig
 from evaluation.sim.judge import JudgeConfig
 from suctionkit.grasp import SuctionGrasps
+from suctionkit.heap import BinConfig
 from suctionkit.noise import DepthNoise
 
 
@@ -51,18 +52,25 @@ class SimulationBackend:
         Camera preset (a ``CameraIntrinsics`` class method); the paper's camera is a Primesense.
     repair : str
         Repair mode objects are loaded with (``EvaluationConfig.repair``).
+    bin : BinConfig
+        The bin of the bin protocol (``EvaluationConfig.bin``).
     """
 
     judge: JudgeConfig = field(default_factory=JudgeConfig)
     depth_noise: DepthNoise = field(default_factory=lambda: EvaluationConfig().depth_noise)
     intrinsics: str = "primesense"
     repair: str = "auto"
+    bin: BinConfig = field(default_factory=BinConfig)
 
     @classmethod
     def from_config(cls, config: EvaluationConfig) -> SimulationBackend:
-        """The backend of a run: its judge (with execution noise), its sensor, its repair."""
+        """The backend of a run: its judge (with execution noise), its sensor, its repair, its
+        bin."""
         return cls(
-            judge=config.executing_judge, depth_noise=config.depth_noise, repair=config.repair
+            judge=config.executing_judge,
+            depth_noise=config.depth_noise,
+            repair=config.repair,
+            bin=config.bin,
         )
 
     # -- objects
@@ -117,6 +125,57 @@ class SimulationBackend:
 
         outcome = run_trial(obj, T_world_object, grasp_world, config=self.judge, rng=rng)
         return outcome.to_dict()
+
+    # -- heaps (bin protocol)
+    def sample_heap(self, objects, rng: np.random.Generator) -> np.ndarray:
+        """(K, 4, 4) resting poses of ``objects`` dropped into the bin
+        (``suctionkit.heap.settle_heap``)."""
+        from suctionkit.heap import settle_heap
+
+        return settle_heap(objects, rng, self.bin)
+
+    def render_heap(self, objects, T_world_objects, camera_rng, noise_rng):
+        """The noisy depth image of the heap in its bin and the camera pose, the camera drawn
+        over the bin (``BinConfig.camera_radius_m``)."""
+        from suctionkit.camera import CameraIntrinsics
+        from suctionkit.heap import create_heap_scene
+        from suctionkit.sensor import sample_scene_depth_image
+
+        intrinsics = getattr(CameraIntrinsics, self.intrinsics)()
+        scene = create_heap_scene(objects, T_world_objects, self.bin)
+        return sample_scene_depth_image(
+            scene, intrinsics, self.depth_noise, camera_rng, noise_rng,
+            camera_radius_m=self.bin.camera_radius_m,
+        )  # fmt: skip
+
+    def heap_observation(self, depth, objects, T_world_objects, planner):
+        """A heap planner's view: the image with the bin's mask, plus the models and their
+        poses for known-model planners."""
+        from planners.base import Observation
+        from suctionkit.heap import compute_bin_mask
+
+        bin_mask = compute_bin_mask(depth, self.bin)
+        if getattr(planner, "requires_model", False):
+            return Observation(
+                depth, bin_mask=bin_mask, object_models=tuple(objects),
+                T_world_objects=np.asarray(T_world_objects),
+            )  # fmt: skip
+        return Observation(depth, bin_mask=bin_mask)
+
+    def execute_heap(self, objects, T_world_objects, grasp_world: SuctionGrasps, rng) -> dict:
+        """One pick from the heap (``evaluation.sim.heap.simulate_heap_pick``): ``{"outcome",
+        "touched", "poses_after", "in_bin"}``."""
+        from evaluation.sim.heap import simulate_heap_pick
+
+        pick = simulate_heap_pick(
+            objects, T_world_objects, grasp_world, self.bin, config=self.judge, rng=rng
+        )
+        return {
+            "outcome": pick.outcome.to_dict(),
+            "touched": pick.touched,
+            "poses_after": np.asarray(pick.poses_after),
+            "in_bin": np.asarray(pick.in_bin, dtype=bool),
+        }
 
     # -- known-model protocols
     def sample_mesh_grasps(self, obj, n: int, rng: np.random.Generator) -> SuctionGrasps:

@@ -12,6 +12,7 @@ import numpy as np
 from evaluation.sim.judge import JudgeConfig
 from suctionkit.config import ConfigMixin
 from suctionkit.errors import ConfigError
+from suctionkit.heap import BinConfig
 from suctionkit.noise import DepthNoise
 from suctionkit.objects.classes import OBJECT_CLASSES
 from suctionkit.sensor import (  # noqa: F401 - the presets, re-exported for the CLI
@@ -23,12 +24,19 @@ from suctionkit.sensor import (  # noqa: F401 - the presets, re-exported for the
 
 log = logging.getLogger(__name__)
 
-PROTOCOLS = ("novel", "known-best", "known-random")
+PROTOCOLS = ("novel", "known-best", "known-random", "bin")
 """``novel``: plan from a noisy depth image of an object in a random resting pose (paper Table III,
 Fig. 7). ``known-best``: execute the best of grasps precomputed on the mesh, ranked by each
 known-model metric in a known stable pose (Table II, Fig. 6). ``known-random``: execute grasps
 drawn uniformly from the reachable precomputed grasps and score each metric's predictions (Table
-IV, Fig. 8)."""
+IV, Fig. 8). ``bin``: clear bins of settled heaps, one pick after another (past the paper)."""
+PAPER_PROTOCOLS = ("novel", "known-best", "known-random")
+"""The paper's protocols (``suctionkit evaluate --protocol all``)."""
+DEFAULT_CYCLE_TIME_S = 8.0
+"""Robot time per pick attempt besides planning, for picks per hour: an assumed cycle of a
+YuMi-class arm (move over the bin, approach, seal, lift, transport, place, return out of the
+camera's view) at about 1 m/s, not a measurement. For scale: Dex-Net 4.0 reports over 300 mean
+picks per hour on a physical YuMi, about 12 s per pick including perception and planning."""
 
 DEFAULT_OBJECT_SETS = OBJECT_CLASSES
 DEFAULT_DEPTH_NOISE = DEPTH_NOISE_PRESETS[DEFAULT_DEPTH_NOISE_PRESET]
@@ -146,6 +154,20 @@ class EvaluationConfig(ConfigMixin):
     repair : str
         How far the mesh loader may repair objects (``suctionkit.repair.REPAIR_MODES``:
         ``strict``, ``auto``, ``hull``); matters for folders of your own meshes.
+    bins : int
+        Bin protocol: heaps to clear (each planner clears its own copy of every heap).
+    objects_per_bin : int
+        Bin protocol: objects dropped into each bin, drawn without replacement from all the
+        run's object sets together (with replacement when they hold fewer).
+    max_consecutive_failures : int
+        Bin protocol: a planner gives up on a bin after this many failed picks in a row.
+    picks_per_object : float
+        Bin protocol: pick budget per bin, ``ceil(picks_per_object * objects_per_bin)``.
+    cycle_time_s : float
+        Bin protocol: robot time per executed pick besides planning, for picks per hour
+        (:data:`DEFAULT_CYCLE_TIME_S`).
+    bin : BinConfig
+        Bin protocol: the bin, its camera and the settling (``suctionkit.heap.BinConfig``).
     """
 
     protocols: tuple[str, ...] = ("novel",)
@@ -164,6 +186,12 @@ class EvaluationConfig(ConfigMixin):
     reachable_angle_deg: float = 60.0
     accuracy_threshold: float = 0.5
     repair: str = "auto"
+    bins: int = 2
+    objects_per_bin: int = 6
+    max_consecutive_failures: int = 3
+    picks_per_object: float = 2.0
+    cycle_time_s: float = DEFAULT_CYCLE_TIME_S
+    bin: BinConfig = field(default_factory=BinConfig)
 
     def __post_init__(self) -> None:
         for name in ("protocols", "object_sets", "planners", "model_planners"):
@@ -177,6 +205,7 @@ class EvaluationConfig(ConfigMixin):
             ("judge", JudgeConfig),
             ("depth_noise", DepthNoise),
             ("execution_noise", ExecutionNoise),
+            ("bin", BinConfig),
         ):
             value = getattr(self, name)
             if isinstance(value, dict):
@@ -211,10 +240,16 @@ class EvaluationConfig(ConfigMixin):
                 "seed": count(self.seed, 0),
                 "reachable_angle_deg": 0 < self.reachable_angle_deg <= 90,
                 "accuracy_threshold": 0 <= self.accuracy_threshold <= 1,
+                "bins": count(self.bins, 1),
+                "objects_per_bin": count(self.objects_per_bin, 1),
+                "max_consecutive_failures": count(self.max_consecutive_failures, 1),
+                "picks_per_object": self.picks_per_object >= 1,
+                "cycle_time_s": self.cycle_time_s >= 0,
             },
             "trials, num_mesh_grasps, num_stable_poses and max_objects integers >= 1 (or "
             "max_objects None), seed an integer >= 0, reachable_angle_deg in (0, 90], "
-            "accuracy_threshold in [0, 1]",
+            "accuracy_threshold in [0, 1], bins, objects_per_bin and max_consecutive_failures "
+            "integers >= 1, picks_per_object >= 1, cycle_time_s >= 0",
         )
         if self.judge.position_noise_m or self.judge.approach_noise_rad:
             raise ConfigError(
@@ -223,6 +258,11 @@ class EvaluationConfig(ConfigMixin):
                 f"{self.judge.approach_noise_rad!r}; set a run's execution noise through "
                 "execution_noise (position_m, approach_rad) instead"
             )
+
+    @property
+    def pick_budget(self) -> int:
+        """Bin protocol: most picks per bin, ``ceil(picks_per_object * objects_per_bin)``."""
+        return int(np.ceil(self.picks_per_object * self.objects_per_bin - 1e-9))
 
     @property
     def executing_judge(self) -> JudgeConfig:

@@ -369,3 +369,67 @@ def _none_if_nan(value):
     if isinstance(value, float) and not np.isfinite(value):
         return None
     return value
+
+
+NOT_EXECUTED_REASONS = ("no_grasp", "planner_error", "setup_error")
+"""Bin picks in which the robot did not move: they cost planning time but no robot cycle."""
+
+
+def compute_bin_metrics(records: list[dict], cycle_time_s: float) -> dict:
+    """The bin protocol's metrics of one planner's pick records, JSON-ready.
+
+    Parameters
+    ----------
+    records : list of dict
+        Bin pick records (``evaluation.protocols.bin``), any number of bins.
+    cycle_time_s : float
+        Robot time per executed pick besides planning.
+
+    Returns
+    -------
+    dict
+        ``bins``, ``objects`` (put in the bins), ``picks``, ``successes``,
+        ``cleared_fraction`` (objects picked out successfully over objects put in),
+        ``bins_cleared`` (bins emptied by successful picks alone), ``picks_per_hour``
+        (successes per hour of planning time, as measured, plus ``cycle_time_s`` per executed
+        pick; None without picks), ``time_s`` (that total), ``cycle_time_s``, ``stop_reasons``
+        (``{reason: bins}``) and ``picks_over_time`` (cumulative ``time_s`` and ``successes``
+        after each pick, bins in order).
+    """
+    bins = {}
+    for r in records:
+        bins.setdefault(r["bin"], []).append(r)
+    objects = successes = picks = cleared = 0
+    time_s = 0.0
+    stops: dict[str, int] = {}
+    curve_t, curve_s = [], []
+    for b in sorted(bins):
+        rows = sorted(bins[b], key=lambda r: r["pick"])
+        n_objects = len(rows[0].get("bin_objects") or [])
+        objects += n_objects
+        won = 0
+        for r in rows:
+            picks += 1
+            won += bool(r["success"])
+            time_s += float(r.get("planning_time_s") or 0.0)
+            if r["reason"] not in NOT_EXECUTED_REASONS:
+                time_s += cycle_time_s
+            curve_t.append(time_s)
+            curve_s.append(successes + won)
+        successes += won
+        cleared += n_objects > 0 and won == n_objects
+        stop = rows[-1].get("stop_reason") or "unfinished"
+        stops[stop] = stops.get(stop, 0) + 1
+    return {
+        "bins": len(bins),
+        "objects": objects,
+        "picks": picks,
+        "successes": successes,
+        "cleared_fraction": successes / objects if objects else None,
+        "bins_cleared": int(cleared),
+        "picks_per_hour": 3600.0 * successes / time_s if time_s > 0 else None,
+        "time_s": time_s,
+        "cycle_time_s": float(cycle_time_s),
+        "stop_reasons": dict(sorted(stops.items())),
+        "picks_over_time": {"time_s": curve_t, "successes": curve_s},
+    }

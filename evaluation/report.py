@@ -27,7 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from evaluation.metrics import compute_metrics
+from evaluation.config import DEFAULT_CYCLE_TIME_S
+from evaluation.metrics import compute_bin_metrics, compute_metrics
 from suctionkit.objects.classes import IMPOSSIBLE, OBJECT_CLASSES, UNCLASSIFIED
 
 log = logging.getLogger(__name__)
@@ -152,6 +153,9 @@ def compute_results(records: list[dict], config: dict | None = None) -> dict:
                     by_class[p][c] = _metrics(group, threshold)
                     by_class[p][c]["paper"] = _paper_numbers(protocol, p, c)
             overall[p] = _metrics(mine, threshold)
+            if protocol == "bin":
+                cycle = float(config.get("cycle_time_s", DEFAULT_CYCLE_TIME_S))
+                overall[p].update(compute_bin_metrics(mine, cycle))
             by_object[p] = {}
             for name in dict.fromkeys(r["object"] for r in mine):
                 group = [r for r in mine if r["object"] == name]
@@ -382,7 +386,50 @@ def _per_object_section(results: dict) -> str:
     return "\n\n".join(parts)
 
 
+def _bin_rows(block: dict) -> list[list[str]]:
+    rows = []
+    for p in block["planners"]:
+        m = block["overall"][p]
+        pph = m.get("picks_per_hour")
+        rows.append([
+            p, str(m["bins"]), str(m["objects"]), str(m["picks"]), _success_cell(m),
+            _pct(m["cleared_fraction"]), "-" if pph is None else f"{pph:.0f}", _time_cell(m),
+            ", ".join(f"{k} {v}" for k, v in m["stop_reasons"].items()),
+        ])  # fmt: skip
+    return rows
+
+
+BIN_HEADER = ["Planner", "Bins", "Objects", "Picks", "Success % [95% CI]", "Cleared %",
+              "Picks / h", "Plan s", "Bins ended by"]  # fmt: skip
+
+
+def _bin_section(block: dict) -> str:
+    cycle = next(iter(block["overall"].values()), {}).get("cycle_time_s", DEFAULT_CYCLE_TIME_S)
+    return (
+        "## Bin picking (heaps)\n\n"
+        "Each planner clears its own copy of every bin, pick after pick, until the bin is "
+        "empty, after a run of failed picks, or at the pick budget. Success % is over picks; "
+        "cleared % is the objects picked out over the objects put in; picks per hour are "
+        f"successes per hour of measured planning time plus an assumed robot cycle of {cycle:g} s "
+        "per executed pick.\n\n" + _md_table(BIN_HEADER, _bin_rows(block))
+    )
+
+
+def format_bin_table(results: dict) -> str:
+    """A plain-text table of the bin protocol: one row per planner."""
+    block = results["protocols"].get("bin")
+    if block is None:
+        return "(no bin picks)"
+    rows = _bin_rows(block)
+    widths = [max(len(str(x)) for x in col) for col in zip(BIN_HEADER, *rows)]
+    lines = ["  ".join(h.ljust(w) for h, w in zip(BIN_HEADER, widths))]
+    lines.append("  ".join("-" * w for w in widths))
+    lines += ["  ".join(str(x).ljust(w) for x, w in zip(row, widths)) for row in rows]
+    return "\n".join(lines)
+
+
 SECTIONS = {
+    "bin": _bin_section,
     "novel": _novel_section,
     "known-best": _known_best_section,
     "known-random": _known_random_section,
@@ -476,6 +523,30 @@ def _plot_curves(block: dict, kind: str, title: str, path: Path) -> None:
     plt.close(fig)
 
 
+def _plot_picks_over_time(block: dict, path: Path) -> None:
+    """Cumulative successful picks against robot time (planning plus cycle), one line per
+    planner, its bins one after another."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    for p in block["planners"]:
+        curve = block["overall"][p]["picks_over_time"]
+        t = np.concatenate([[0.0], np.asarray(curve["time_s"], float)]) / 60.0
+        s = np.concatenate([[0], np.asarray(curve["successes"], float)])
+        ax.step(t, s, where="post", label=p)
+    ax.set_xlabel("robot time (min): planning + cycle per executed pick")
+    ax.set_ylabel("successful picks")
+    ax.set_title("bin picking: picks over time")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def write_figures(results: dict, out_dir: str | Path) -> dict[str, list[str]]:
     """Write the PNGs of every protocol; returns ``{protocol: [file names]}``."""
     out = Path(out_dir)
@@ -487,6 +558,10 @@ def write_figures(results: dict, out_dir: str | Path) -> dict[str, list[str]]:
     }
     for protocol, block in results["protocols"].items():
         names[protocol] = []
+        if protocol == "bin":
+            _plot_picks_over_time(block, out / "bin_picks_over_time.png")
+            names[protocol].append("bin_picks_over_time.png")
+            continue
         for kind, what in (
             ("success_attempt", "success rate vs attempt rate"),
             ("precision_recall", "precision-recall"),

@@ -170,7 +170,7 @@ def run_evaluation(
         )
     records = prepare_run_dir(out_dir, config, resume)
     done = {record_key(r) for r in records}
-    units = plan_units(config, list_objects(backend, config), done)
+    units = plan_units(config, list_objects(backend, config), done, records)
     total = sum(len(u.todo) for u in units)
     log.info("%d trials to run in %d units (%d already recorded)", total, len(units), len(records))
     from tqdm import tqdm

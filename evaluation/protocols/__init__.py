@@ -6,9 +6,12 @@
 ``known-best``, ``known-random`` (:mod:`evaluation.protocols.known`)
     rank or classify grasps precomputed on the mesh in a known stable pose (paper Tables II and
     IV, Figs. 6 and 8).
+``bin`` (:mod:`evaluation.protocols.bin`)
+    clear bins of settled heaps, pick after pick (past the paper).
 
 A protocol module has ``plan_units(config, objects, done) -> [TrialUnit]`` (the units with a
-missing key) and ``run_unit(backend, config, unit, emit)`` (run them, calling ``emit(record)``
+missing key; the bin protocol also reads the records, whose last pick holds a bin's state)
+and ``run_unit(backend, config, unit, emit)`` (run them, calling ``emit(record)``
 as each trial finishes). The runner only uses :func:`plan_units` and :func:`run_unit` here.
 """
 
@@ -18,6 +21,7 @@ from collections.abc import Callable
 from types import ModuleType
 
 from evaluation.config import PROTOCOLS, EvaluationConfig
+from evaluation.protocols import bin as bin_protocol
 from evaluation.protocols import known, novel
 from evaluation.protocols.known import compute_reachable, sample_stable_pose
 from evaluation.scenes import TrialUnit
@@ -28,13 +32,17 @@ PROTOCOL_MODULES: dict[str, ModuleType] = {
     "novel": novel,
     "known-best": known,
     "known-random": known,
+    "bin": bin_protocol,
 }
 """The module that owns each protocol's units."""
 assert set(PROTOCOL_MODULES) == set(PROTOCOLS)
 
 
 def plan_units(
-    config: EvaluationConfig, objects: dict[str, list[tuple[str, str]]], done: set
+    config: EvaluationConfig,
+    objects: dict[str, list[tuple[str, str]]],
+    done: set,
+    records=(),
 ) -> list[TrialUnit]:
     """Every unit of every protocol of ``config`` with a missing key, in a deterministic order.
 
@@ -44,12 +52,16 @@ def plan_units(
         ``{object set: [(object name, class)]}`` (already cut to ``max_objects``).
     done : set of tuple
         Keys (``evaluation.records.record_key``) already recorded.
+    records : sequence of dict
+        The records themselves (the bin protocol resumes a bin from its last one).
     """
     units: list[TrialUnit] = []
     for protocol in config.protocols:
         module = PROTOCOL_MODULES[protocol]
         if module is known:
             units += known.plan_units(protocol, config, objects, done)
+        elif module is bin_protocol:
+            units += bin_protocol.plan_units(config, objects, done, records)
         else:
             units += module.plan_units(config, objects, done)
     return units

@@ -18,7 +18,7 @@ from pathlib import Path
 
 log = logging.getLogger(__name__)
 
-PROTOCOL_CHOICES = ("novel", "known-best", "known-random", "all")
+PROTOCOL_CHOICES = ("novel", "known-best", "known-random", "bin", "all")
 
 
 def _names(text: str) -> tuple[str, ...]:
@@ -115,8 +115,32 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="novel: plan from depth images (paper Table III); known-best: best precomputed "
         "grasp by each known-model metric (Table II); known-random: classify random reachable "
-        "grasps (Table IV); all: the three. Default novel",
+        "grasps (Table IV); all: the three; bin: clear bins of settled heaps pick by pick "
+        "(--bins, --objects-per-bin). Default novel",
     )
+    parser.add_argument(
+        "--bins", type=_positive_int, default=None, metavar="N",
+        help="bin protocol: heaps to clear per planner (default 2)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--objects-per-bin", type=_positive_int, default=None, metavar="K",
+        help="bin protocol: objects dropped into each bin, drawn from all the object sets "
+        "(default 6)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--max-failures", type=_positive_int, default=None, metavar="F",
+        help="bin protocol: a planner gives up on a bin after F failed picks in a row "
+        "(default 3)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--picks-per-object", type=_nonnegative_float, default=None, metavar="X",
+        help="bin protocol: pick budget per bin, X times the objects in it (default 2)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--cycle-time", type=_nonnegative_float, default=None, metavar="S",
+        help="bin protocol: robot seconds per executed pick besides planning, for picks per "
+        "hour (default 8, an assumed arm cycle)",
+    )  # fmt: skip
     parser.add_argument(
         "--trials",
         type=_positive_int,
@@ -189,7 +213,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def resolve_config(args: argparse.Namespace):
     """The ``EvaluationConfig`` of the command line (with the saved one's values on resume)."""
     from evaluation.config import (
-        PROTOCOLS,
+        PAPER_PROTOCOLS,
         EvaluationConfig,
         ExecutionNoise,
         create_depth_noise,
@@ -202,7 +226,7 @@ def resolve_config(args: argparse.Namespace):
     if args.protocol is None:
         protocols = saved.protocols if saved else ("novel",)
     else:
-        protocols = PROTOCOLS if args.protocol == "all" else (args.protocol,)
+        protocols = PAPER_PROTOCOLS if args.protocol == "all" else (args.protocol,)
     planner_names, model_planners = _resolve_planners(args.planners, protocols, saved)
     base = saved or EvaluationConfig()
     changes = {"protocols": protocols, "planners": planner_names, "model_planners": model_planners}
@@ -216,6 +240,11 @@ def resolve_config(args: argparse.Namespace):
         ("seed", args.seed),
         ("max_objects", args.max_objects),
         ("num_mesh_grasps", args.mesh_grasps),
+        ("bins", args.bins),
+        ("objects_per_bin", args.objects_per_bin),
+        ("max_consecutive_failures", args.max_failures),
+        ("picks_per_object", args.picks_per_object),
+        ("cycle_time_s", args.cycle_time),
         (
             "depth_noise",
             None if args.depth_noise is None else create_depth_noise(args.depth_noise).to_dict(),
@@ -255,10 +284,11 @@ def _resolve_planners(requested, protocols, saved):
     import planners
     from planners.registry import get_spec
 
+    image = {"novel", "bin"}  # protocols whose planners plan from images
     if requested is None and saved is not None:
         return (
-            saved.planners if "novel" in protocols else (),
-            saved.model_planners if set(protocols) - {"novel"} else (),
+            saved.planners if image & set(protocols) else (),
+            saved.model_planners if set(protocols) - image else (),
         )
     if requested is None:
         names = tuple(planners.available())
@@ -268,13 +298,13 @@ def _resolve_planners(requested, protocols, saved):
             get_spec(n)  # raises UnknownPlannerError naming close matches
         names = model = tuple(requested)
     return (
-        names if "novel" in protocols else (),
-        model if set(protocols) - {"novel"} else (),
+        names if image & set(protocols) else (),
+        model if set(protocols) - image else (),
     )
 
 
 def run(args: argparse.Namespace) -> int:
-    from evaluation.report import format_results_table, write_report
+    from evaluation.report import format_bin_table, format_results_table, write_report
     from evaluation.runner import run_evaluation
     from suctionkit.errors import SuctionKitError
 
@@ -311,7 +341,10 @@ def run(args: argparse.Namespace) -> int:
         return 2
     for protocol in config.protocols:
         print(f"\n{protocol} protocol")
-        print(format_results_table(results, protocol))
+        if protocol == "bin":
+            print(format_bin_table(results))
+        else:
+            print(format_results_table(results, protocol))
     for file, reason in skipped:
         print(f"skipped {file}: {reason}", file=sys.stderr)
     print(
