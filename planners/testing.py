@@ -73,6 +73,50 @@ def create_test_observation(
     return Observation(depth)
 
 
+TEST_HEAP_BOXES = (
+    # (extents (x, y, z), centre (x, y)) of the test heap's boxes, metres.
+    ((0.06, 0.04, 0.03), (-0.07, 0.0)),
+    ((0.05, 0.05, 0.05), (0.0, 0.02)),
+    ((0.04, 0.06, 0.04), (0.07, -0.01)),
+)
+"""Three boxes of different heights in a row across the test bin, 1-3 cm apart."""
+
+
+def create_test_heap(camera_height_m: float = 0.7, scale: float = 0.5):
+    """The test heap: the boxes of :data:`TEST_HEAP_BOXES` standing on the floor of the default
+    bin, seen from straight above. Returns ``(scene, depth, bin_config)``."""
+    from suctionkit.camera import CameraIntrinsics, create_look_at
+    from suctionkit.heap import BinConfig, create_heap_scene
+    from suctionkit.mesh import create_box
+    from suctionkit.render import render_depth
+
+    bin_config = BinConfig()
+    boxes, poses = [], []
+    for k, (extents, (x, y)) in enumerate(TEST_HEAP_BOXES):
+        boxes.append(create_box(extents, mass_kg=0.1, name=f"heap_box_{k}"))
+        T = np.eye(4)
+        T[:3, 3] = (x, y, extents[2] / 2)
+        poses.append(T)
+    scene = create_heap_scene(boxes, np.stack(poses), bin_config)
+    intrinsics = CameraIntrinsics.primesense().resize(scale)
+    T_world_camera = create_look_at([0.0, 0.0, camera_height_m], [0.0, 0.0, 0.0], up=(0, 1, 0))
+    return scene, render_depth(scene, intrinsics, T_world_camera), bin_config
+
+
+def create_test_heap_observation(known_models: bool = False, **kwargs) -> Observation:
+    """An :class:`Observation` of :func:`create_test_heap` with the bin's mask (and, with
+    ``known_models``, every box's model and pose)."""
+    from suctionkit.heap import compute_bin_mask
+
+    scene, depth, bin_config = create_test_heap(**kwargs)
+    bin_mask = compute_bin_mask(depth, bin_config)
+    if known_models:
+        return Observation(
+            depth, bin_mask=bin_mask, object_models=scene.objects, T_world_objects=scene.poses
+        )
+    return Observation(depth, bin_mask=bin_mask)
+
+
 def create_empty_observation(obs: Observation) -> Observation:
     """The same camera looking at the bare table: no object pixels anywhere.
 
@@ -102,6 +146,8 @@ def create_empty_observation(obs: Observation) -> Observation:
         DepthImage(depth, intr, obs.T_world_camera, np.zeros(depth.shape, dtype=bool)),
         object_model=obs.object_model,
         T_world_object=T_world_object,
+        heap=obs.heap,
+        bin_mask=obs.bin_mask,
     )
 
 
@@ -187,6 +233,50 @@ def _same_plan(a: GraspPlan, b: GraspPlan) -> bool:
     )
 
 
+def check_heap(planner: Planner, obs: Observation | None = None, seed: int = 0) -> GraspPlan:
+    """The heap case of :func:`check_planner`: on a bin of three boxes (an observation with a
+    bin mask, :func:`create_test_heap_observation`) the plan is well-formed, reproducible under
+    a seed and its grasp lies on the top of one of the boxes, approaching from above; the
+    observation is not mutated; the bare bin gives an empty plan.
+
+    Returns
+    -------
+    GraspPlan
+        The plan on the heap.
+    """
+    label = getattr(planner, "name", "") or type(planner).__name__
+    default = obs is None
+    if default:
+        obs = create_test_heap_observation(known_models=type(planner).requires_model)
+    before = _snapshot(obs)
+    plan = planner.plan(obs, rng=np.random.default_rng(seed))
+    _check_plan(plan, obs, f"{label} (heap)")
+    _check_unchanged(before, obs, f"{label}.plan (heap)")
+    assert len(plan.grasp) == 1, f"{label}: no grasp planned on the test heap"
+    again = planner.plan(obs, rng=np.random.default_rng(seed))
+    assert _same_plan(plan, again), f"{label}: two plans of the test heap with the same seed differ"
+    if default:  # the grasp lies on a box's top face and approaches from above
+        grasp = obs.to_frame(plan.grasp, "world")
+        p = grasp.points[0]
+        on_top = [
+            abs(p[0] - x) <= e[0] / 2 + 2e-3 and abs(p[1] - y) <= e[1] / 2 + 2e-3
+            and abs(p[2] - e[2]) <= 6e-3
+            for e, (x, y) in TEST_HEAP_BOXES
+        ]  # fmt: skip
+        assert any(on_top), (
+            f"{label}: the heap grasp at {p.round(4).tolist()} is on no box's top face"
+        )
+        assert grasp.approaches[0][2] < -0.5, f"{label}: the heap grasp does not come from above"
+    empty_obs = create_empty_observation(obs)
+    if obs.object_models is not None:
+        empty_obs = Observation(empty_obs.depth, bin_mask=obs.bin_mask, object_models=(),
+                                T_world_objects=np.zeros((0, 4, 4)))  # fmt: skip
+    empty_plan = planner.plan(empty_obs, rng=np.random.default_rng(seed))
+    _check_plan(empty_plan, empty_obs, f"{label} (empty bin)")
+    assert empty_plan.is_empty, f"{label}: the empty bin gave a plan with a grasp"
+    return plan
+
+
 def check_planner(planner: Planner, obs: Observation | None = None, seed: int = 0) -> GraspPlan:
     """Run the planner conformance checks.
 
@@ -196,7 +286,8 @@ def check_planner(planner: Planner, obs: Observation | None = None, seed: int = 
     reproduces their qualities, in the world and in the camera frame, handles an empty batch and
     marks a degenerate grasp 0 without disturbing the others; the inputs are not mutated; an
     empty scene (the bare table) gives an empty plan; a known-model planner without a model
-    raises :class:`~suctionkit.errors.PlannerInputError`.
+    raises :class:`~suctionkit.errors.PlannerInputError`; an image planner passes the heap
+    case (:func:`check_heap`: a bin of three boxes).
 
     Parameters
     ----------
@@ -296,5 +387,7 @@ def check_planner(planner: Planner, obs: Observation | None = None, seed: int = 
             raise AssertionError(
                 f"{label} requires a model but planned without one (expected PlannerInputError)"
             )
+    if not type(planner).requires_model:
+        check_heap(planner, seed=seed)
     log.debug("check_planner(%s) passed", label)
     return plan
