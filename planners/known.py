@@ -58,6 +58,7 @@ from planners.base import (
     real_in,
 )
 from planners.pointcloud import compute_footprint_rms, compute_planarity_centroid_quality
+from suctionkit.errors import PlannerInputError
 from suctionkit.geometry import compute_frames, invert_transform, transform_points
 from suctionkit.grasp import SuctionGrasps
 
@@ -130,8 +131,46 @@ def compute_reachable(
     return keep, pixels
 
 
+def _object_observation(obs: Observation, k: int) -> Observation:
+    """The observation of a heap's object ``k`` alone (its model and pose)."""
+    return Observation(obs.depth, object_model=obs.object_models[k],
+                       T_world_object=obs.T_world_objects[k])  # fmt: skip
+
+
+def _nearest_object(scene, points_world: np.ndarray) -> np.ndarray:
+    """(N,) int64: the heap object whose surface is nearest to each world point."""
+    import open3d as o3d
+
+    query = o3d.core.Tensor(np.asarray(points_world, dtype=np.float32).reshape(-1, 3))
+    return scene.raycasting_scene.compute_closest_points(query)["geometry_ids"].numpy().astype(
+        np.int64
+    )
+
+
+def _visible_on(scene, T_world_camera, points_world, tolerance_m: float) -> np.ndarray:
+    """(N,) bool: the camera's ray towards each point hits no mesh of the heap (a neighbour, or
+    the point's own object) more than ``tolerance_m`` before it."""
+    import open3d as o3d
+
+    eye = np.asarray(T_world_camera, dtype=np.float64)[:3, 3]
+    ray = np.asarray(points_world, dtype=np.float64) - eye
+    dist = np.linalg.norm(ray, axis=1)
+    rays = np.concatenate(
+        [np.broadcast_to(eye, ray.shape), ray / np.maximum(dist, 1e-12)[:, None]], axis=1
+    ).astype(np.float32)
+    hits = scene.raycasting_scene.cast_rays(o3d.core.Tensor(rays))
+    t_hit = hits["t_hit"].numpy().astype(np.float64)
+    return t_hit >= dist - tolerance_m
+
+
 class KnownModelPlanner(Planner):
-    """Shared machinery of the known-model planners (not registered itself)."""
+    """Shared machinery of the known-model planners (not registered itself).
+
+    On a heap (``Observation.object_models`` and ``T_world_objects``) they sample
+    ``num_candidates`` surface grasps on every object, keep those reachable and visible on the
+    heap's meshes (a neighbour in front hides a point), and score each grasp on the object whose
+    surface is nearest to it, as if it were alone: the contact models see one object, so a
+    neighbour in the cup's or the shaft's way is not theirs to notice."""
 
     requires_model = True
     _parameter_constraints = {
@@ -164,7 +203,28 @@ class KnownModelPlanner(Planner):
     def _cup(self):
         return default_cup(self.cup)
 
+    def _check_observation(self, obs: Observation) -> Observation:
+        if isinstance(obs, Observation) and obs.object_models is not None:
+            if obs.T_world_camera is None:
+                raise PlannerInputError(
+                    f"planner {self._label()!r} needs the heap's camera pose "
+                    "(depth.T_world_camera)"
+                )
+            return obs
+        return super()._check_observation(obs)
+
+    def _prepare(self, obs: Observation):
+        """A heap's scene of every known model (for visibility and for telling which object a
+        grasp lies on); None for one object."""
+        if obs.object_models is None:
+            return None
+        from suctionkit.scene import create_scene
+
+        return create_scene(obs.object_models, obs.T_world_objects)
+
     def _sample_candidates(self, obs, context, rng) -> SuctionGrasps:
+        if obs.object_models is not None:
+            return self._sample_heap_candidates(obs, context, rng)
         from suctionkit.contact import sample_surface_grasps
 
         grasps = sample_surface_grasps(obs.object_model, self.num_candidates, rng)
@@ -182,8 +242,58 @@ class KnownModelPlanner(Planner):
         log.debug("%s: %d of %d surface samples reachable", self._label(), keep.sum(), len(keep))
         return world[keep]
 
+    def _sample_heap_candidates(self, obs, scene, rng) -> SuctionGrasps:
+        """``num_candidates`` surface samples on each of a heap's objects, reachable and (on
+        the heap's meshes, neighbours included) visible."""
+        from suctionkit.contact import sample_surface_grasps
+
+        parts = []
+        for k, model in enumerate(obs.object_models):
+            sub = _object_observation(obs, k)
+            world = sub.to_frame(sample_surface_grasps(model, self.num_candidates, rng), "world")
+            keep, pixels = compute_reachable(
+                sub, world, self.max_approach_angle_deg, self.approach_reference,
+                self.min_height_m, False,
+            )  # fmt: skip
+            if self.check_visibility and keep.any():
+                keep &= obs.intrinsics.contains(pixels)
+                keep &= _visible_on(
+                    scene, obs.T_world_camera, world.points, self.visibility_tolerance_m
+                )
+            parts.append(SuctionGrasps(world.points, world.approaches, "world", None, pixels)[keep])
+        if not parts:
+            return SuctionGrasps.empty("world")
+        return SuctionGrasps(
+            np.concatenate([g.points for g in parts]).reshape(-1, 3),
+            np.concatenate([g.approaches for g in parts]).reshape(-1, 3),
+            "world",
+            None,
+            np.concatenate([g.pixels for g in parts]).reshape(-1, 2),
+        )
+
     def _score(self, obs, context, grasps):
-        return self._score_object(obs, obs.to_frame(grasps, "object"))
+        if obs.object_models is None:
+            return self._score_object(obs, obs.to_frame(grasps, "object"))
+        # A heap: each grasp is scored on the object whose surface is nearest to its point.
+        world = obs.to_frame(grasps, "world")
+        q = np.zeros(len(world))
+        details: dict = {}
+        if len(world) == 0 or not obs.object_models:
+            return q, details
+        owner = _nearest_object(context, world.points)
+        for k in np.unique(owner):
+            rows = np.flatnonzero(owner == k)
+            sub = _object_observation(obs, int(k))
+            qk, dk = self._score_object(sub, sub.to_frame(world[rows], "object"))
+            q[rows] = qk
+            for key, values in dk.items():
+                values = np.asarray(values)
+                if key not in details:
+                    fill = -np.inf if key == "tiebreak" else np.nan
+                    details[key] = np.full(len(world), fill, dtype=np.float64)
+                details[key][rows] = values
+        details["object_index"] = owner.astype(np.float64)
+        return q, details
 
     def _score_object(self, obs: Observation, grasps: SuctionGrasps):
         raise NotImplementedError

@@ -255,6 +255,10 @@ def check_heap(planner: Planner, obs: Observation | None = None, seed: int = 0) 
     assert len(plan.grasp) == 1, f"{label}: no grasp planned on the test heap"
     again = planner.plan(obs, rng=np.random.default_rng(seed))
     assert _same_plan(plan, again), f"{label}: two plans of the test heap with the same seed differ"
+    scored = planner.score(obs, plan.candidates)
+    assert np.allclose(scored, plan.candidates.qualities, atol=1e-9), (
+        f"{label}: score() on the heap plan's candidates differs from their qualities"
+    )
     if default:  # the grasp lies on a box's top face and approaches from above
         grasp = obs.to_frame(plan.grasp, "world")
         p = grasp.points[0]
@@ -286,8 +290,8 @@ def check_planner(planner: Planner, obs: Observation | None = None, seed: int = 
     reproduces their qualities, in the world and in the camera frame, handles an empty batch and
     marks a degenerate grasp 0 without disturbing the others; the inputs are not mutated; an
     empty scene (the bare table) gives an empty plan; a known-model planner without a model
-    raises :class:`~suctionkit.errors.PlannerInputError`; an image planner passes the heap
-    case (:func:`check_heap`: a bin of three boxes).
+    raises :class:`~suctionkit.errors.PlannerInputError`; the heap case passes
+    (:func:`check_heap`: a bin of three boxes; known-model planners get every box's model).
 
     Parameters
     ----------
@@ -387,7 +391,6 @@ def check_planner(planner: Planner, obs: Observation | None = None, seed: int = 
             raise AssertionError(
                 f"{label} requires a model but planned without one (expected PlannerInputError)"
             )
-    if not type(planner).requires_model:
-        check_heap(planner, seed=seed)
+    check_heap(planner, seed=seed)
     log.debug("check_planner(%s) passed", label)
     return plan

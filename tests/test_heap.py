@@ -270,15 +270,15 @@ def test_bin_protocol_resumes_a_bin_where_it_stopped(box_folder, tmp_path):
 
 
 # ----------------------------------------------------------------------------- check_planner
-def _image_planners():
+def _planner_names():
     import planners
-    from planners.registry import get_spec
 
-    return [n for n in planners.available() if not get_spec(n).requires_model]
+    return list(planners.available())
 
 
-@pytest.mark.parametrize("name", _image_planners())
-def test_every_image_planner_passes_the_heap_case(name):
+@pytest.mark.parametrize("name", _planner_names())
+def test_every_planner_passes_the_heap_case(name):
+    """Image planners plan on the heap's image; known-model planners get every box's model."""
     import planners
     from planners.testing import check_heap
 
