@@ -27,23 +27,31 @@ from suctionkit.errors import DepthError
 
 log = logging.getLogger(__name__)
 
-EDGE_M = 0.005
-"""Depth step between neighbouring pixels that separates two objects: two and a half times the
-evaluation sensor's 2 mm noise, about the height of the thinnest bundled object (5 mm plates
-step less only where they lie on the floor, whose pixels are not object pixels)."""
-EDGE_SLOPE = 0.005
-"""Added to the depth step per metre of depth (3 mm at the bin camera's 0.65 m): a surface
-seen at 80 degrees steps about 7 mm per 1.2 mm pixel there, and counts as an edge; its pixels
-rejoin their object afterwards."""
-NORMAL_EDGE_DEG = 45.0
-"""Angle between the normals of neighbouring pixels that separates two objects touching at the
-same depth (a box leaning on another); noise-smoothed normals of a flat face or a 3 cm cylinder
-turn by far less from one pixel to the next."""
+EDGE_M = 0.004
+"""Depth step between neighbouring pixels that separates two objects: above the evaluation
+sensor's noise (2 mm correlated noise: neighbouring floor pixels of a bin 0.65 m away differ
+by 0.5 mm at the median, 2.3 mm at the 99th percentile and at most 3.9 mm in 36,000 pairs)."""
+EDGE_SLOPE = 0.003
+"""Added to the depth step per metre of depth (2 mm at the bin camera's 0.65 m), so that a face
+seen at up to 70 degrees (3.4 mm per 1.2 mm pixel) is not an edge; steeper faces are, and their
+pixels rejoin their object afterwards."""
+NORMAL_EDGE_DEG = 20.0
+"""Angle between the smoothed normals of neighbouring pixels that separates two objects meeting
+without a depth step (a side face seen obliquely runs on from the top of the object below).
+Chosen on VALIDATION objects, never the bundled test set: 24 objects generated with seed 2
+(``suctionkit objects generate --seed 2 --count 24 --classes basic,typical``), 8 bins of 6
+settled with seed 5, the evaluation's sensor; an object counts as separated when no other
+object's pixels mostly share its segment. Separated objects of 48: 43 with the first guess
+(5 mm + 5 mm/m, 45 degrees, 40 px fragments); with the other defaults here 44 at 30 degrees,
+45 at 25, 48 at 20 (54 segments: curved faces split a few objects in two, which costs a
+centroid planner less than a segment across two objects)."""
 NORMAL_SMOOTHING_PX = 1.5
-"""Gaussian smoothing of the tangents before the normals are compared (2 mm noise)."""
-MIN_SEGMENT_PX = 40
-"""Components smaller than this (a few mm across at the bin's camera distance) are fragments
-of a neighbour, not objects."""
+"""Gaussian smoothing of the tangents before the normals are compared (against 2 mm noise)."""
+MIN_SEGMENT_PX = 120
+"""Components smaller than this are fragments of a neighbour, not objects: the default cup's
+disc (15 mm across, 177 mm^2) covers about 115 pixels of 1.24 mm at the bin camera's 0.65 m,
+and a patch smaller than the cup cannot hold a seal, while its centroid is close to every
+candidate on it."""
 
 
 def compute_normal_edges(depth, mask: np.ndarray, max_angle_deg: float = NORMAL_EDGE_DEG):

@@ -5,7 +5,8 @@ Bin ``b`` holds ``objects_per_bin`` objects drawn from all the run's object sets
 planner clears its own copy of every bin: a unit is one (bin, planner). Each pick renders the
 heap as it is now (camera and noise drawn per (bin, pick), so planners that leave a bin in the
 same state see the same image), asks the planner for one grasp on the whole heap
-(``Observation(heap=True)`` with the bin's mask; known-model planners get every model and pose)
+(``Observation(heap=True)`` with the bin's mask; known-model planners get every model, each
+in its pose with a hand-alignment error as in the novel protocol)
 and executes it in the judge among the neighbours (``evaluation.sim.heap``), whose heap after
 the pick is the next pick's. A bin ends when it is empty (``cleared``), after
 ``max_consecutive_failures`` failed picks in a row (``failures``) or at the pick budget
@@ -31,6 +32,7 @@ import numpy as np
 from evaluation.config import EvaluationConfig
 from evaluation.records import format_error, make_record
 from evaluation.scenes import (
+    STREAM_ALIGN,
     STREAM_CAMERA,
     STREAM_JUDGE,
     STREAM_NOISE,
@@ -41,6 +43,7 @@ from evaluation.scenes import (
     TrialUnit,
     compute_stable_hash,
     derive_rng,
+    sample_alignment_error,
 )
 
 log = logging.getLogger(__name__)
@@ -151,7 +154,16 @@ def run_unit(backend, config: EvaluationConfig, unit: BinUnit, emit) -> None:
                 derive_rng(seed, name, pick, STREAM_CAMERA),
                 derive_rng(seed, name, pick, STREAM_NOISE),
             )  # fmt: skip
-            obs = backend.heap_observation(depth, current, poses, planner)
+            given = poses
+            if model_known:  # each object aligned by hand, as in the novel protocol
+                given = np.stack([
+                    sample_alignment_error(
+                        o, T, config.execution_noise,
+                        derive_rng(seed, name, pick, STREAM_ALIGN, present[i]),
+                    )
+                    for i, (o, T) in enumerate(zip(current, poses))
+                ])  # fmt: skip
+            obs = backend.heap_observation(depth, current, given, planner)
             plan_rng = derive_rng(seed, name, pick, STREAM_PLAN, compute_stable_hash(planner_name))
             start = time.perf_counter()
             plan = planner.plan(obs, plan_rng)
