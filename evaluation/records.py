@@ -16,6 +16,7 @@ object's mesh and pose), ``outcome`` (the judge's full dict), ``error``.
 ``"planner_error"`` (the planner raised), ``"setup_error"`` (loading, settling or rendering the
 scene raised) or ``"judge_error"`` (the judge raised). Every one of them is a failure that counts
 in every metric (see :data:`ERROR_REASONS`); ``error`` holds the exception's text.
+Bin-protocol records (one per pick) add the heap's fields listed in :mod:`evaluation.protocols.bin`.
 """
 
 from __future__ import annotations

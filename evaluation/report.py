@@ -13,6 +13,10 @@ Writes, into a run folder:
 ``<protocol>_success_attempt.png``, ``<protocol>_precision_recall.png``
     success-attempt-rate curves (Figs. 6, 7) and precision-recall curves (Fig. 8), one panel per
     object class, one line per planner.
+``bin_picks_over_time.png``
+    the bin protocol's successful picks against robot time, one line per planner; its table
+    (success rate, cleared fraction, picks per hour: :func:`evaluation.metrics.compute_bin_metrics`)
+    heads ``report.md``'s bin section.
 
 Every trial counts in every metric. A trial in which something raised (``planner_error``,
 ``setup_error``, ``judge_error``) is a failure like a dropped object, and is also listed with its

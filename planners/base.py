@@ -86,7 +86,8 @@ class Observation:
         whenever ``bin_mask`` or ``object_models`` is given.
     bin_mask : (H, W) bool or None
         Pixels over the bin's floor (:func:`suctionkit.heap.compute_bin_mask`); object pixels
-        outside it (the walls, the table around the bin) are ignored.
+        outside it (the walls, the table around the bin) are ignored. Without it (and without
+        an object mask) everything above the table counts, the bin's walls included.
     object_models : tuple of ObjectModel or None
         A heap's known objects, for known-model planners only; ``T_world_objects`` their poses.
     T_world_objects : (K, 4, 4) float64 or None

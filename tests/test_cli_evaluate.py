@@ -168,3 +168,34 @@ def test_killed_evaluation_resumes_to_every_trial_exactly_once(tmp_path):
     keys = [(r["object"], r["planner"], r["trial"]) for r in records]
     assert len(keys) == len(set(keys)) == 3 * 2 * 2
     assert (out / "report.md").exists()
+
+
+def test_bin_options_reach_the_config():
+    from suctionkit.cli.evaluate import resolve_config
+
+    config = resolve_config(
+        parse(["--protocol", "bin", "--bins", "3", "--objects-per-bin", "4", "--max-failures",
+               "2", "--picks-per-object", "1.5", "--cycle-time", "5", "--planners", "centroid"])
+    )  # fmt: skip
+    assert config.protocols == ("bin",) and config.planners == ("centroid",)
+    assert (config.bins, config.objects_per_bin, config.max_consecutive_failures) == (3, 4, 2)
+    assert config.picks_per_object == 1.5 and config.pick_budget == 6
+    assert config.cycle_time_s == 5.0
+    assert resolve_config(parse(["--protocol", "bin"])).model_planners == ()
+
+
+def test_tiny_bin_evaluation_end_to_end(capsys, tmp_path):
+    pytest.importorskip("pybullet")
+    out = tmp_path / "run"
+    argv = ["evaluate", "--protocol", "bin", "--object-sets", "basic", "--max-objects", "3",
+            "--bins", "1", "--objects-per-bin", "2", "--planners", "centroid", "--out",
+            str(out), "--no-progress", "--workers", "1"]  # fmt: skip
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "Cleared %" in printed and "Picks / h" in printed and "centroid" in printed
+    records = [json.loads(line) for line in (out / "trials.jsonl").read_text().splitlines()]
+    assert records[-1]["bin_done"] and records[0]["objects_before"] == 2
+    overall = json.loads((out / "results.json").read_text())["protocols"]["bin"]["overall"]
+    assert {"success_rate", "cleared_fraction", "picks_per_hour"} <= set(overall["centroid"])
+    assert main([*argv, "--resume"]) == 0
+    assert len((out / "trials.jsonl").read_text().splitlines()) == len(records)
