@@ -284,3 +284,46 @@ def test_every_planner_passes_the_heap_case(name):
 
     plan = check_heap(planners.create(name))
     assert len(plan.grasp) == 1
+
+
+def test_bin_metrics_of_hand_made_picks():
+    from evaluation.metrics import compute_bin_metrics
+
+    def pick(b, k, success, reason, t):
+        return {"bin": b, "pick": k, "success": success, "reason": reason,
+                "planning_time_s": t, "bin_objects": [["s", "a", "c"], ["s", "b", "c"]],
+                "stop_reason": None}  # fmt: skip
+
+    records = [
+        pick(0, 0, True, "success", 1.0),
+        pick(0, 1, False, "no_grasp", 2.0),  # planning only, no robot cycle
+        pick(0, 2, True, "success", 1.0),
+        pick(1, 0, False, "no_seal", 0.5),
+    ]
+    records[2]["stop_reason"], records[3]["stop_reason"] = "cleared", "failures"
+    m = compute_bin_metrics(records, cycle_time_s=10.0)
+    assert (m["bins"], m["objects"], m["picks"], m["successes"]) == (2, 4, 4, 2)
+    assert m["cleared_fraction"] == 0.5 and m["bins_cleared"] == 1
+    assert m["time_s"] == pytest.approx(4.5 + 3 * 10.0)
+    assert m["picks_per_hour"] == pytest.approx(3600 * 2 / 34.5)
+    assert m["stop_reasons"] == {"cleared": 1, "failures": 1}
+    assert m["picks_over_time"]["successes"] == [1, 1, 2, 2]
+    assert m["picks_over_time"]["time_s"] == pytest.approx([11.0, 13.0, 24.0, 34.5])
+
+
+def test_bin_protocol_does_not_depend_on_the_worker_count(box_folder, tmp_path):
+    from evaluation.config import EvaluationConfig
+    from evaluation.runner import run_evaluation
+
+    config = EvaluationConfig(
+        protocols=("bin",), object_sets=(box_folder,), planners=("centroid", "planarity"),
+        bins=2, objects_per_bin=2, picks_per_object=1.0,
+    )  # fmt: skip
+
+    def strip(rs):
+        rows = [{k: v for k, v in r.items() if k != "planning_time_s"} for r in rs]
+        return sorted(rows, key=lambda r: (r["object"], r["planner"], r["pick"]))
+
+    one = run_evaluation(config, tmp_path / "one", workers=1)
+    two = run_evaluation(config, tmp_path / "two", workers=2)
+    assert strip(one) == strip(two)
