@@ -153,7 +153,7 @@ class EvaluationConfig(ConfigMixin):
         Classification accuracy predicts success iff quality > this.
     repair : str
         How far the mesh loader may repair objects (``suctionkit.repair.REPAIR_MODES``:
-        ``strict``, ``auto``, ``hull``); matters for folders of your own meshes.
+        ``strict``, ``auto``, ``remesh``, ``hull``); matters for folders of your own meshes.
     bins : int
         Bin protocol: heaps to clear (each planner clears its own copy of every heap).
     objects_per_bin : int
