@@ -133,12 +133,17 @@ def compute_inside_bin(points_world: np.ndarray, config: BinConfig) -> np.ndarra
 
 
 def compute_objects_in_bin(scene: Scene, config: BinConfig) -> np.ndarray:
+    """(K,) bool: objects of ``scene`` in the bin (:func:`compute_poses_in_bin`)."""
+    return compute_poses_in_bin(scene.objects, scene.poses, config)
+
+
+def compute_poses_in_bin(objects, T_world_objects: np.ndarray, config: BinConfig) -> np.ndarray:
     """(K,) bool: objects whose centre of mass is over the bin's floor and not below it."""
-    if len(scene) == 0:
+    objects = tuple(objects)
+    if not objects:
         return np.zeros(0, dtype=bool)
-    com = np.stack(
-        [transform_points(T, o.center_of_mass[None])[0] for o, T in zip(scene.objects, scene.poses)]
-    )
+    poses = np.asarray(T_world_objects, dtype=np.float64).reshape(-1, 4, 4)
+    com = np.stack([transform_points(T, o.center_of_mass[None])[0] for o, T in zip(objects, poses)])
     return compute_inside_bin(com, config) & (com[:, 2] > -0.01)
 
 
@@ -200,7 +205,6 @@ class _HeapSim:
         self.coms: list[np.ndarray] = []
 
     def add(self, obj: ObjectModel, T_world_object: np.ndarray) -> int:
-
         c, cfg = self.client, self.config
         hull = obj.trimesh.convex_hull
         shape = c.createCollisionShape(

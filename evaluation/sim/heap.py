@@ -51,7 +51,7 @@ from suctionkit.constants import GRAVITY_M_S2
 from suctionkit.errors import GraspError, require
 from suctionkit.geometry import compute_frames, invert_transform, transform_points
 from suctionkit.grasp import SuctionGrasps
-from suctionkit.heap import BinConfig, compute_bin_walls, compute_inside_bin
+from suctionkit.heap import BinConfig, compute_bin_walls, compute_poses_in_bin
 from suctionkit.native import silence_native_stdout
 
 log = logging.getLogger(__name__)
@@ -284,7 +284,8 @@ def simulate_heap_pick(
 
     def unchanged(reason, phase, poses_now, touched=None, **kw) -> HeapPick:
         outcome = _outcome(reason, phase, holding_force_n=hold, **kw)
-        return HeapPick(outcome, touched, poses_now, _inside(objects, poses_now, bin_config))
+        inside = compute_poses_in_bin(objects, poses_now, bin_config)
+        return HeapPick(outcome, touched, poses_now, inside)
 
     if len(grasp_world) == 0 or not grasp_world.valid[0] or not objects:
         return unchanged(TrialReason.NO_GRASP, "plan", poses)
@@ -350,17 +351,7 @@ def simulate_heap_pick(
             world.remove(touched)
         world.settle(AFTER_SETTLE_S)
         final = world.get_poses(default=poses_now)
-    inside = _inside(objects, final, bin_config)
+    inside = compute_poses_in_bin(objects, final, bin_config)
     if outcome.success:
         inside[touched] = False
     return HeapPick(outcome, touched, final, inside)
-
-
-def _inside(objects, poses: np.ndarray, bin_config: BinConfig) -> np.ndarray:
-    """(K,) bool: centre of mass over the bin's floor and not below the table."""
-    if not len(objects):
-        return np.zeros(0, dtype=bool)
-    com = np.stack(
-        [transform_points(T, o.center_of_mass[None])[0] for o, T in zip(objects, poses)]
-    )
-    return compute_inside_bin(com, bin_config) & (com[:, 2] > -0.01)
