@@ -4,7 +4,9 @@ conformance, determinism, the dense form against the thumbnail network, missing 
 from __future__ import annotations
 
 import json
+import re
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -211,10 +213,19 @@ def test_inspector_shows_the_thumbnail_the_network_saw(random_weights):
         planners.unregister("gqcnn_random_test")
 
 
+def _bundled_names() -> set[str]:
+    from suctionkit.objects.classes import MANIFEST_NAME
+
+    root = Path(__file__).resolve().parents[1] / "fixtures" / "objects"
+    return {e["name"] for e in json.loads((root / MANIFEST_NAME).read_text())["objects"]}
+
+
 @pytest.mark.parametrize(
     "name", ["gqcnn-dn3", "gqcnn-adv", "gqcnn-dn3-image", "gqcnn-dn3-centroid"]
 )
 def test_shipped_models_load_and_their_cards_are_consistent(name):
+    """Every shipped card: architecture, preset, metrics, label threshold; the retrained ones
+    also say how their noise was applied and list no twin of a bundled test object."""
     from suctionkit.learn import DEFAULT_ARCHITECTURE, load_model, shipped_model_path
     from suctionkit.learn.checkpoint import checkpoint_paths
 
@@ -239,7 +250,16 @@ def test_shipped_models_load_and_their_cards_are_consistent(name):
         values = card["metrics"][metric]
         assert set(values) == {"image_wise", "object_wise"}
         assert all(0.0 <= v <= 1.0 for v in values.values())
-    assert card["label"]["threshold"] == 0.2
+    # Retrained on the calibrated labels (issue 16) at the re-derived threshold 0.3
+    # (docs/dataset.md); the other two keep the authors' 0.2.
+    retrained = name in ("gqcnn-dn3", "gqcnn-dn3-centroid")
+    assert card["label"]["threshold"] == (0.3 if retrained else 0.2)
+    if retrained:
+        noise = training["noise"]
+        assert noise["dataset"] == "none" if name == "gqcnn-dn3" else noise["online"] == "none"
+        objects = [o["name"] for o in training["dataset_config"]["generation"]["objects"]]
+        families = {re.split(r"_s\d+_", o)[0] for o in objects}
+        assert objects and not families & _bundled_names()
     norm = card["normalization"]
     assert float(model.image_std) == pytest.approx(norm["image_std"])
 
