@@ -42,6 +42,7 @@ from evaluation.sim.tool import compute_lip_seal, create_cup_pattern
 from evaluation.sim.world import (
     DYNAMIC_GROUP,
     PROBE_GROUP,
+    ClientOwner,
     WorldConfig,
     add_object_bodies,
     pose_to_pq,
@@ -65,7 +66,7 @@ SUPPORT_NORMAL_Z = 0.2
 much (a neighbour beneath it, not one rubbing its side)."""
 
 
-class HeapWorld:
+class HeapWorld(ClientOwner):
     """The table, the bin's walls and every object of a heap, in a private pybullet client.
 
     Exposes the attributes of :class:`~evaluation.sim.world.SimWorld` for one *target* object
@@ -210,17 +211,6 @@ class HeapWorld:
                     return
             else:
                 still = 0
-
-    def close(self) -> None:
-        if self.client is not None:
-            self.client.disconnect()
-            self.client = None
-
-    def __enter__(self) -> HeapWorld:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
 
 
 @dataclass(frozen=True, eq=False)

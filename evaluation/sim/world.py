@@ -226,7 +226,25 @@ def add_object_bodies(
     return object_id, probe_id, mass
 
 
-class SimWorld:
+class ClientOwner:
+    """A world that owns one ``BulletClient``: ``close()`` disconnects it (once), and the world
+    is a context manager that closes on exit."""
+
+    client = None
+
+    def close(self) -> None:
+        if self.client is not None:
+            self.client.disconnect()
+            self.client = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+class SimWorld(ClientOwner):
     """A table plane at z = 0 and one object, in a private pybullet DIRECT client.
 
     Parameters
@@ -335,17 +353,6 @@ class SimWorld:
         persist a few mm past separation; only pushing ones count."""
         contacts = self.client.getContactPoints(self.object_id, self.plane_id)
         return any(pt[9] > 0.0 for pt in contacts)
-
-    def close(self) -> None:
-        if self.client is not None:
-            self.client.disconnect()
-            self.client = None
-
-    def __enter__(self) -> SimWorld:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
 
     def __del__(self) -> None:  # pragma: no cover - best effort
         try:
