@@ -48,12 +48,10 @@ from evaluation.sim.world import (
     pose_to_pq,
     pq_to_pose,
 )
-from suctionkit.constants import GRAVITY_M_S2
-from suctionkit.errors import GraspError, require
+from suctionkit.errors import GraspError
 from suctionkit.geometry import compute_frames, invert_transform, transform_points
 from suctionkit.grasp import SuctionGrasps
 from suctionkit.heap import BinConfig, compute_bin_walls, compute_poses_in_bin
-from suctionkit.native import silence_native_stdout
 
 log = logging.getLogger(__name__)
 
@@ -75,20 +73,11 @@ class HeapWorld(ClientOwner):
     """
 
     def __init__(self, objects, poses, bin_config: BinConfig, config: WorldConfig | None = None):
-        with silence_native_stdout((1, 2)):
-            pybullet = require("pybullet", "sim")
-        from pybullet_utils import bullet_client
-
         self.objects = tuple(objects)
         self.config = config or WorldConfig()
         self.bin = bin_config
-        with silence_native_stdout():
-            self.client = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+        pybullet = self._connect()
         c, cfg = self.client, self.config
-        c.setGravity(0.0, 0.0, -GRAVITY_M_S2)
-        c.setPhysicsEngineParameter(
-            fixedTimeStep=cfg.time_step_s, numSolverIterations=cfg.solver_iterations
-        )
         self.plane_id = c.createMultiBody(0, c.createCollisionShape(pybullet.GEOM_PLANE))
         self.wall_ids = []
         for lo, hi in compute_bin_walls(bin_config):

@@ -232,6 +232,22 @@ class ClientOwner:
 
     client = None
 
+    def _connect(self):
+        """Open ``self.client`` in DIRECT mode with gravity and ``self.config``'s time step and
+        solver iterations; returns the ``pybullet`` module."""
+        with silence_native_stdout((1, 2)):  # pybullet prints its build time on import
+            pybullet = require("pybullet", "sim")
+        from pybullet_utils import bullet_client
+
+        with silence_native_stdout():
+            self.client = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+        cfg = self.config
+        self.client.setGravity(0.0, 0.0, -GRAVITY_M_S2)
+        self.client.setPhysicsEngineParameter(
+            fixedTimeStep=cfg.time_step_s, numSolverIterations=cfg.solver_iterations
+        )
+        return pybullet
+
     def close(self) -> None:
         if self.client is not None:
             self.client.disconnect()
@@ -266,19 +282,10 @@ class SimWorld(ClientOwner):
     """
 
     def __init__(self, obj: ObjectModel, config: WorldConfig | None = None) -> None:
-        with silence_native_stdout((1, 2)):  # pybullet prints its build time on import
-            pybullet = require("pybullet", "sim")
-        from pybullet_utils import bullet_client
-
         self.obj = obj
         self.config = config or WorldConfig()
-        with silence_native_stdout():
-            self.client = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+        pybullet = self._connect()
         c, cfg = self.client, self.config
-        c.setGravity(0.0, 0.0, -GRAVITY_M_S2)
-        c.setPhysicsEngineParameter(
-            fixedTimeStep=cfg.time_step_s, numSolverIterations=cfg.solver_iterations
-        )
         plane_shape = c.createCollisionShape(pybullet.GEOM_PLANE)
         self.plane_id = c.createMultiBody(0, plane_shape)
         c.changeDynamics(self.plane_id, -1, lateralFriction=1.0, restitution=1.0)
