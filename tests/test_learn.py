@@ -584,3 +584,95 @@ def test_analyze_reads_the_authors_layout_without_objects_or_seal(tmp_path):
     assert cal["ece"] == pytest.approx((0.05 + 0.85 + 2 * 0.05) / 4)
     with pytest.raises(ConfigError, match="no split 'nope'|unknown"):
         analyze_model(run / "model", tmp_path / "authors", split="nope")
+
+
+def test_soft_targets_are_the_labels_sample_mean_and_zero_without_seal():
+    from suctionkit.learn.training import compute_soft_targets
+
+    q = np.array([0.5, 1.3, -0.1, np.nan, 0.9], np.float32)
+    seal = np.array([1, 1, 1, 1, 0], np.uint8)
+    np.testing.assert_allclose(compute_soft_targets(q, seal), [0.5, 1.0, 0.0, 0.0, 0.0])
+    np.testing.assert_allclose(compute_soft_targets(q[:3], None), [0.5, 1.0, 0.0])
+
+
+def test_soft_cross_entropy_is_the_binary_loss_on_binary_targets():
+    import torch.nn.functional as F
+
+    from suctionkit.learn.training import soft_cross_entropy
+
+    logits = torch.randn(50, 2, generator=torch.Generator().manual_seed(0))
+    y = torch.arange(50) % 2
+    soft = soft_cross_entropy(logits, y.float())
+    assert torch.allclose(soft, F.cross_entropy(logits, y), atol=1e-6)
+    # A half-way target is best met by equal logits: its gradient there is zero.
+    z = torch.zeros(1, 2, requires_grad=True)
+    soft_cross_entropy(z, torch.tensor([0.5])).backward()
+    assert torch.allclose(z.grad, torch.zeros(1, 2), atol=1e-7)
+
+
+@pytest.mark.slow
+def test_robustness_target_ranks_positives_by_robustness(tmp_path):
+    """Where the gripper depth sets how robust a sealed grasp is, the robustness target learns
+    the order among positives, which the binary label cannot see."""
+    from suctionkit.dataset import open_dataset
+
+    root = make_tiny_dataset(tmp_path / "ds", n=1000)
+    ds = open_dataset(root)
+    rank = {}
+    for name in ("binary", "robustness"):
+        config = TrainConfig(
+            epochs=6,
+            seed=0,
+            num_threads=1,
+            split="image_wise",
+            noise="none",
+            target=name,
+            symmetrize=False,
+        )
+        card = train(_ranked_copy(ds, tmp_path / "ranked"), tmp_path / name, config)
+        assert card["label"]["target"] == name
+        rank[name] = _positive_rank_correlation(tmp_path / name / "model", tmp_path / "ranked")
+    assert rank["robustness"] > 0.6
+    assert rank["robustness"] > rank["binary"] + 0.2
+
+
+def _ranked_copy(ds, root):
+    """The tiny dataset with each sealed grasp's robustness rising with its gripper depth
+    (0.3 at 0.5 m to 1.0 at 0.7 m)."""
+    from suctionkit.dataset import write_dataset
+
+    if (root / "config.json").exists():
+        return root
+    fields = list(ds.fields)
+    arrays = {
+        f: np.concatenate(
+            [b[f] for b in ds.iter_batches(np.arange(ds.num_datapoints), fields, batch_size=10_000)]
+        )
+        for f in fields
+    }
+    depth = arrays["hand_poses"][:, 2]
+    sealed = arrays["seal"] > 0
+    arrays["robust_suction_wrench_resistance"] = np.where(
+        sealed, 0.3 + 0.7 * (depth - 0.5) / 0.2, arrays["robust_suction_wrench_resistance"]
+    ).astype(np.float32)
+    splits = {k: ds.split(k) for k in ("image_wise", "object_wise")}
+    write_dataset(root, arrays, {"label_threshold": 0.2}, datapoints_per_file=100, splits=splits)
+    (root / "README.md").write_text("# ranked tiny dataset\n")
+    return root
+
+
+def _positive_rank_correlation(model_path, root):
+    from scipy.stats import spearmanr
+
+    from suctionkit.dataset import open_dataset
+    from suctionkit.learn import load_model
+
+    ds = open_dataset(root)
+    _, val = ds.split("image_wise")
+    batch = next(ds.iter_batches(val, list(ds.fields), batch_size=len(val)))
+    model, _ = load_model(model_path)
+    sealed = batch["seal"] > 0
+    images = torch.from_numpy(batch["depth_ims_tf_table"][sealed]).permute(0, 3, 1, 2)
+    poses = torch.from_numpy(batch["hand_poses"][sealed][:, [2, 4]])
+    q = model.predict(images, poses).numpy()
+    return spearmanr(q, batch["robust_suction_wrench_resistance"][sealed]).statistic

@@ -43,6 +43,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="label: seal and robust wrench resistance > THRESHOLD (default: the dataset's "
         "label_threshold)",
     )
+    parser.add_argument(
+        "--target",
+        choices=("binary", "robustness"),
+        help="what the loss fits: binary (default, the authors': the thresholded label) or "
+        "robustness (the label's sample mean, so more robust grasps rank higher)",
+    )
     parser.add_argument("--batch-size", type=int, help="default 64 (the authors')")
     parser.add_argument("--learning-rate", type=float, help="default 0.01 (the authors')")
     parser.add_argument("--seed", type=int, help="default 0")
@@ -89,6 +95,7 @@ def run(args: argparse.Namespace) -> int:
         "epochs": args.epochs,
         "split": args.split,
         "threshold": args.threshold,
+        "target": args.target,
         "batch_size": args.batch_size,
         "learning_rate": args.learning_rate,
         "seed": args.seed,
@@ -147,6 +154,7 @@ def _command_line(args: argparse.Namespace) -> str:
         "epochs",
         "split",
         "threshold",
+        "target",
         "batch_size",
         "learning_rate",
         "seed",

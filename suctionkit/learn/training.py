@@ -70,6 +70,8 @@ DEFAULT_THRESHOLD = 0.2
 """Label threshold when the dataset's ``config.json`` has no ``label_threshold`` (the authors'
 GQCNN-3.0 configuration)."""
 SPLITS = ("image_wise", "object_wise", "both")
+TARGETS = ("binary", "robustness")
+"""``TrainConfig.target`` values."""
 STATS_FILES = 20
 """Training files read to compute the normalisation statistics (the authors use a sample too)."""
 
@@ -97,6 +99,12 @@ class TrainConfig(ConfigMixin):
     threshold: float | None = None
     """Label threshold on robust wrench resistance; None reads the dataset's
     ``label_threshold`` (else :data:`DEFAULT_THRESHOLD`)."""
+    target: str = "binary"
+    """What the softmax is fitted to: ``"binary"`` (the authors': cross-entropy on the
+    thresholded label) or ``"robustness"`` (ours: cross-entropy against the label's sample mean,
+    ``seal * clip(robust_suction_wrench_resistance, 0, 1)``, so that among grasps above the
+    threshold the network still ranks the more robust ones higher; accuracy and AP are still
+    measured on the binary label at ``threshold``)."""
     split: str = "both"
     """``image_wise``, ``object_wise`` or ``both`` (see the module docstring)."""
     noise: str = "auto"
@@ -134,6 +142,8 @@ class TrainConfig(ConfigMixin):
             )
         if self.threshold is not None and not 0 <= self.threshold < 1:
             raise ConfigError(f"TrainConfig.threshold={self.threshold!r} must be in [0, 1)")
+        if self.target not in TARGETS:
+            raise ConfigError(f"TrainConfig.target={self.target!r}: use one of {TARGETS}")
         if self.split not in SPLITS:
             raise ConfigError(f"TrainConfig.split={self.split!r}: use one of {SPLITS}")
         if isinstance(self.noise, bool) or self.noise not in TRAINING_NOISE:
@@ -216,6 +226,21 @@ def compute_labels(quality: np.ndarray, seal: np.ndarray | None, threshold: floa
     if seal is not None:
         label &= np.asarray(seal) > 0
     return label.astype(np.int64)
+
+
+def compute_soft_targets(quality: np.ndarray, seal: np.ndarray | None) -> np.ndarray:
+    """The ``robustness`` target: ``seal * clip(quality, 0, 1)`` as float32, the sample mean of
+    the label's Bernoulli draws (0 where the cup does not seal)."""
+    t = np.clip(np.nan_to_num(np.asarray(quality, dtype=np.float64)), 0.0, 1.0)
+    if seal is not None:
+        t = t * (np.asarray(seal) > 0)
+    return t.astype(np.float32)
+
+
+def soft_cross_entropy(logits: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+    """Mean cross-entropy of the two-class softmax against a success probability per row."""
+    logp = F.log_softmax(logits, dim=1)
+    return -(targets * logp[:, 1] + (1 - targets) * logp[:, 0]).mean()
 
 
 def _extra_pose_fields(spec) -> list[str]:
@@ -587,7 +612,11 @@ def train(
             for group in optimizer.param_groups:
                 group["lr"] = lr
             logits = model(images, poses)
-            loss = F.cross_entropy(logits, y)
+            if config.target == "robustness":
+                t = compute_soft_targets(batch[QUALITY_FIELD], batch.get(SEAL_FIELD))
+                loss = soft_cross_entropy(logits, torch.from_numpy(t))
+            else:
+                loss = F.cross_entropy(logits, y)
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             optimizer.step()
@@ -666,6 +695,8 @@ def _make_card(
         label={
             "rule": "seal and robust_suction_wrench_resistance > threshold",
             "threshold": threshold,
+            # What the loss was fitted to (TrainConfig.target); metrics use the binary rule.
+            "target": config.target,
         },
         training={
             "command": command,
