@@ -240,3 +240,13 @@ def test_contact_model_on_the_evaluate_and_dataset_command_lines(tmp_path):
     assert DatasetConfig.from_dict(config.to_dict()) == config
     with pytest.raises(ConfigError, match="not both|either"):
         DatasetConfig(contact_model=config.contact_model, num_robust_samples=3)
+
+
+def test_j_grid_option_parses_positive_integers_and_refuses_the_rest():
+    from suctionkit.cli.calibrate import _parse_j_grid
+    from suctionkit.errors import ConfigError
+
+    assert _parse_j_grid("5,10, 80") == (5, 10, 80)
+    for bad in ("", "0,5", "ten", "5,-1"):
+        with pytest.raises(ConfigError, match="--j-grid"):
+            _parse_j_grid(bad)

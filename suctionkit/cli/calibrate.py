@@ -54,6 +54,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "early when a pass changes nothing)",
     )
     parser.add_argument(
+        "--j-grid",
+        metavar="J,J",
+        help="the J values of the final sweep (default 5,10,20,40: evaluation.calibration.J_GRID)",
+    )
+    parser.add_argument(
         "--grid",
         choices=("default", "quick"),
         default="default",
@@ -112,6 +117,8 @@ def run(args: argparse.Namespace) -> int:
         trials, models, file_info = load_calibration_trials(files)
         heldout = split_objects(trials, args.heldout, args.seed)
         grid, j_grid = _quick_grid() if args.grid == "quick" else (GRID, J_GRID)
+        if args.j_grid:
+            j_grid = _parse_j_grid(args.j_grid)
         print(
             f"{len(trials)} executed grasps ({int(trials.success.sum())} successes) on "
             f"{len(trials.objects)} objects: {int((~heldout).sum())} fitting, "
@@ -195,3 +202,16 @@ def run(args: argparse.Namespace) -> int:
     )
     print(f"wrote {args.out / 'calibration.json'} and {args.out / 'calibration.png'}")
     return 0
+
+
+def _parse_j_grid(text: str) -> tuple[int, ...]:
+    """``"5,10,40"`` to ``(5, 10, 40)``; refuses anything but positive integers."""
+    from suctionkit.errors import ConfigError
+
+    try:
+        values = tuple(int(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        values = ()
+    if not values or min(values) < 1:
+        raise ConfigError(f"--j-grid {text!r}: give positive integers separated by commas")
+    return values
