@@ -127,6 +127,12 @@ def make_scenes(count: int, seed: int):
     return scenes
 
 
+def _relative(path) -> str:
+    """``path`` relative to the repository when it lies inside it (no machine paths in results)."""
+    path = Path(path).resolve()
+    return str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
+
+
 def measure_planners(weights: str | None, threads: int, scenes, repeats: int) -> list[dict]:
     import torch
 
@@ -148,7 +154,7 @@ def measure_planners(weights: str | None, threads: int, scenes, repeats: int) ->
             {
                 "planner": name,
                 "threads": threads,
-                "weights": str(planner.weights_path()),
+                "weights": _relative(planner.weights_path()),
                 "median_plan_s": float(np.median(times)),
                 "max_plan_s": float(np.max(times)),
                 "median_candidates": float(np.median(candidates)),
@@ -200,7 +206,7 @@ def cost(args) -> dict:
     return {
         "benchmark": "gqcnn",
         "machine": machine(),
-        "settings": vars(args) | {"out": str(args.out), "weights": weights},
+        "settings": vars(args) | {"out": str(args.out), "weights": _relative(weights)},
         "architectures": rows,
         "planners": plan_rows,
         "load_average_1min_after": os.getloadavg()[0],

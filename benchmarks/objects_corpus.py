@@ -113,7 +113,10 @@ def main() -> None:
         for name, reason in objs["refused"].items():
             print(f"  refused {name}: {reason[-160:]}")
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text(json.dumps(results, indent=1) + "\n")
+    import pybullet_data
+
+    text = json.dumps(results, indent=1).replace(pybullet_data.getDataPath(), "<pybullet_data>")
+    RESULTS.write_text(text + "\n")
     print(f"\nwrote {RESULTS}")
 
 

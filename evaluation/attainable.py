@@ -13,7 +13,8 @@ the known-best protocol's own conditions:
    position and rotation, a new hand-alignment error, execution noise on the executed grasp.
    It is *attainable* when at least ``min_success_rate`` of the repeats succeed.
 
-``python -m evaluation.attainable adversarial`` prints one line per object.
+``python -m evaluation.attainable adversarial`` prints one line per object (``--json FILE`` also
+writes them, with the command line).
 """
 
 from __future__ import annotations
@@ -143,7 +144,10 @@ def main(argv=None) -> int:
     parser.add_argument("--repeats", type=int, default=10)
     parser.add_argument("--max-screened", type=int, default=60)
     parser.add_argument("--objects", default="", help="comma-separated subset of names")
+    parser.add_argument("--json", default=None, metavar="FILE", help="also write the rows here")
+    argv = sys.argv[1:] if argv is None else list(argv)
     args = parser.parse_args(argv)
+    rows = []
     logging.basicConfig(level=logging.WARNING)
     subset = {n for n in args.objects.split(",") if n}
     found = 0
@@ -156,6 +160,16 @@ def main(argv=None) -> int:
             max_screened=args.max_screened,
         )  # fmt: skip
         found += result.found
+        rows.append(
+            {
+                "object": spec.name,
+                "attainable": bool(result.found),
+                "successes": int(result.successes),
+                "repeats": int(result.repeats),
+                "pose_index": None if result.pose_index is None else int(result.pose_index),
+                "screened": int(result.screened),
+            }
+        )
         print(
             f"{spec.name:22s} {'attainable' if result.found else 'impossible':10s} "
             f"best {result.successes}/{result.repeats} in pose {result.pose_index}, "
@@ -163,6 +177,14 @@ def main(argv=None) -> int:
             flush=True,
         )
     print(f"{found} attainable", flush=True)
+    if args.json:
+        import json
+        import shlex
+        from pathlib import Path
+
+        command = shlex.join(["python", "-m", "evaluation.attainable", *argv])
+        payload = {"command": command, "attainable": found, "rows": rows}
+        Path(args.json).write_text(json.dumps(payload, indent=1) + "\n")
     return 0
 
 

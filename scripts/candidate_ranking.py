@@ -6,8 +6,10 @@ protocol (the judge's resting pose, the default sensor): one planner draws its c
 every candidate (up to ``--cap``) is
 
 - executed by the pybullet judge (with the default execution noise),
-- labelled as the dataset labels it: seal and robust wrench resistance > 0.2 on the true mesh
-  in the true pose, 1 kg target mass (``suctionkit.contact.compute_robustness``),
+- labelled as the dataset labels it: seal and robust wrench resistance > ``--threshold`` on the
+  true mesh in the true pose, 1 kg target mass (``suctionkit.contact.compute_robustness``, the
+  default contact model; the threshold defaults to the datasets' stored 0.2, and the shipped
+  models retrained in issue 16 use 0.3),
 - scored by each ``--scorers`` planner (``Planner.score``).
 
 Prints, per class: the judge's success rate over all candidates, and for each score the success
@@ -15,15 +17,18 @@ of its top-ranked candidate and the average precision of its ranking against the
 against the label. A learned planner whose label AP here is far below its validation AP on the
 dataset sees other grasps at test time than it was trained on::
 
-    suctionkit objects generate --seed 2 --count 36 --out /tmp/val_s2
-    python scripts/candidate_ranking.py /tmp/val_s2 --candidates planarity_centroid \\
-        --scorers gqcnn,planarity_centroid --json ranking.json
+    suctionkit objects generate --seed 2 --count 75 --out data/val_s2
+    python scripts/candidate_ranking.py data/val_s2 --candidates planarity_centroid \\
+        --scorers gqcnn,planarity_centroid --threshold 0.3 --json ranking.json
+
+The JSON records the command line it was run with.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import sys
 from collections import defaultdict
 from pathlib import Path
@@ -56,7 +61,9 @@ def parse_params(items: list[str]) -> dict[str, dict]:
     return params
 
 
-def measure_scene(backend, obj, index: int, source, scorers: dict, cap: int) -> dict:
+def measure_scene(
+    backend, obj, index: int, source, scorers: dict, cap: int, threshold: float
+) -> dict:
     """One scene: the source planner's candidates, judged, labelled and scored."""
     T = backend.settle(obj, np.random.default_rng(index))
     depth, _ = backend.render(
@@ -84,7 +91,7 @@ def measure_scene(backend, obj, index: int, source, scorers: dict, cap: int) -> 
     return {
         "object": obj.name,
         "judge": [bool(o.get("success")) for o in judged],
-        "label": (sealed & (labels.quality > LABEL_THRESHOLD)).tolist(),
+        "label": (sealed & (labels.quality > threshold)).tolist(),
         "rwr": np.where(sealed, labels.quality, 0.0).tolist(),
         "scores": scores,
     }
@@ -127,7 +134,10 @@ def main(argv=None) -> int:
                         help="a planner parameter, e.g. gqcnn.weights=runs/x/model")
     parser.add_argument("--max-objects", type=int, default=36)
     parser.add_argument("--cap", type=int, default=40, help="candidates judged per scene")
+    parser.add_argument("--threshold", type=float, default=LABEL_THRESHOLD,
+                        help="label: seal and RWR > this (default: the datasets' 0.2)")
     parser.add_argument("--json", type=Path, default=None)
+    argv = sys.argv[1:] if argv is None else list(argv)
     args = parser.parse_args(argv)
     try:
         manifest = read_validation_manifest(args.objects)
@@ -142,7 +152,9 @@ def main(argv=None) -> int:
     specs = specs[:: max(1, len(specs) // args.max_objects)][: args.max_objects]
     scenes = []
     for i, spec in enumerate(specs):
-        scene = measure_scene(backend, spec.load(), i, source, scorers, args.cap)
+        scene = measure_scene(
+            backend, spec.load(), i, source, scorers, args.cap, args.threshold
+        )
         scene["class"] = spec.object_class
         scenes.append(scene)
         print(f"{i + 1}/{len(specs)} {spec.name}: judge success "
@@ -158,7 +170,9 @@ def main(argv=None) -> int:
             print(f"{'':12s} {name:24s} {100 * r['top1_success']:8.0f} {fmt(r['ap_judge'])} "
                   f"{fmt(r['ap_label'])}")  # fmt: skip
     if args.json:
-        args.json.write_text(json.dumps({"objects": str(args.objects), "seed_of_objects":
+        command = shlex.join(["python", "scripts/candidate_ranking.py", *argv])
+        args.json.write_text(json.dumps({"command": command, "threshold": args.threshold,
+                                         "objects": str(args.objects), "seed_of_objects":
                                          manifest.get("seed"), "candidates":
                                          args.candidates, "params": params, "summary": summary,
                                          "scenes": scenes}, indent=1) + "\n")  # fmt: skip
