@@ -88,16 +88,17 @@ FIELD_DTYPES = {
     "centroid_distance_m": np.float32,
 }
 LABEL_THRESHOLD = 0.2
-"""Default binary label: seal and robust wrench resistance > 0.2.
+"""Default binary label stored in a dataset: seal and robust wrench resistance > 0.2.
 
 The paper's text thresholds at 0.5; the authors' released GQCNN-3.0 training configuration uses
-0.2. Measured on the ``dexnet3`` preset, the RWR of sealed grasps is bimodal: most fail almost
-every perturbed sample (RWR < 0.1) and above 0.2 the distribution is flat up to 1.0, so 0.2 sits
-in the trough between the modes, while 0.5 turns grasps that hold in 3-5 of 10 perturbed
-samples into negatives. The choice is made from the label distribution
-measured on the ``dexnet3`` preset's training objects (its card's histogram; chosen in the run
-recorded in ``docs/dataset.md``), never on test objects. It is stored in ``config.json`` as a
-training-time default; the continuous value is always stored.
+0.2, and it stays the stored default. The label is a training-time choice (``suctionkit train
+--threshold``); the continuous value is always stored. With the paper's cup at J = 10, 0.2 sat in
+the trough of the sealed grasps' bimodal RWR distribution. With the calibrated cup and J = 25
+(the current defaults) the distribution on the ``dexnet3`` preset is still bimodal but with a
+heavy upper mode, its trough lies between 0.1 and 0.4, and the shipped models retrained in
+issue 16 use 0.3 (``docs/dataset.md``, "Labels and the threshold"; the card's histogram in
+``docs/results/datasets.json``). Both were chosen on the preset's training and validation
+objects, never on test objects.
 """
 STREAM_GRASPS = 1
 STREAM_LABELS = 2
