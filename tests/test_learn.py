@@ -327,6 +327,15 @@ def test_training_is_deterministic_and_resumes_to_the_same_weights(tiny_dataset,
     assert card_a["label"]["threshold"] == 0.25
 
 
+def test_a_run_resumes_with_another_thread_count_but_not_other_settings(tiny_dataset, tmp_path):
+    config = TrainConfig(epochs=1, seed=3, num_threads=1)
+    train(tiny_dataset, tmp_path / "run", config)
+    card = train(tiny_dataset, tmp_path / "run", config.replace(epochs=2, num_threads=2))
+    assert card["metrics"]["epochs"] == 2
+    with pytest.raises(ConfigError, match="other settings"):
+        train(tiny_dataset, tmp_path / "run", config.replace(epochs=3, target="robustness"))
+
+
 @pytest.mark.slow
 def test_training_learns_the_tiny_task(tiny_dataset, tmp_path):
     config = TrainConfig(epochs=20, seed=0, num_threads=1, split="image_wise", noise="none")

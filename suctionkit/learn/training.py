@@ -410,7 +410,9 @@ def _load_state(out: Path, model, optimizer, fingerprint: dict):
     if not info_path.is_file():
         return None
     info = json.loads(info_path.read_text())
-    if info.get("fingerprint") != fingerprint:
+    stored = info.get("fingerprint") or {}
+    stored.get("config", {}).pop("num_threads", None)  # runs saved before threads were left out
+    if stored != fingerprint:
         raise ConfigError(
             f"{out} holds a run with other settings ({info_path}); resume needs the same "
             "dataset and training settings, or use a fresh --out folder"
@@ -563,8 +565,11 @@ def train(
         momentum=config.momentum,
     )
     fingerprint = {
-        # Everything but the epoch count: a finished run can be extended.
-        "config": {k: v for k, v in config.to_dict().items() if k != "epochs"},
+        # Everything but the epoch count (a finished run can be extended) and the thread count
+        # (a run can be resumed on another machine; its sums may then round differently).
+        "config": {
+            k: v for k, v in config.to_dict().items() if k not in ("epochs", "num_threads")
+        },
         "dataset": str(Path(dataset).resolve()),
         "num_datapoints": ds.num_datapoints,
         "threshold": threshold,
