@@ -106,10 +106,97 @@ def plan_units(config: EvaluationConfig, objects: dict, done: set, records=()) -
             start = 0 if previous is None else previous["pick"] + 1
             todo = tuple((planner, t) for t in range(start, config.pick_budget))
             units.append(
-                BinUnit("bin", BIN_OBJECT_SET, bin_name(b), BIN_CLASS, b, todo, planner,
-                        members, previous)  # fmt: skip
+                BinUnit(
+                    "bin",
+                    BIN_OBJECT_SET,
+                    bin_name(b),
+                    BIN_CLASS,
+                    b,
+                    todo,
+                    planner,
+                    members,
+                    previous,
+                )
             )
     return units
+
+
+def compute_heap_before(backend, seed: int, name: str, objects, previous: dict | None = None):
+    """The heap a pick of bin ``name`` starts from: ``(present, poses)``.
+
+    Without ``previous``, the bin's first heap: all of ``objects`` settled into the bin with the
+    bin's own seed (``backend.sample_heap``, stream ``STREAM_SETTLE``); with ``previous`` (the
+    bin's record of the pick before), the heap that pick left, its ``heap_after``. The protocol
+    starts and resumes bins with it, and the inspector rebuilds any pick of a run with it.
+
+    Parameters
+    ----------
+    backend : SimulationBackend or compatible
+    seed : int
+        The run's seed.
+    name : str
+        The bin (:func:`bin_name`).
+    objects : sequence of ObjectModel
+        The bin's objects, in ``bin_objects`` order.
+    previous : dict, optional
+        A bin record with ``heap_after``.
+
+    Returns
+    -------
+    present : list of int
+        Indices into ``objects`` of the objects in the bin.
+    poses : (len(present), 4, 4) float64
+        Their poses.
+
+    Raises
+    ------
+    ValueError
+        ``previous`` has no ``heap_after`` (its pick failed to set up).
+    """
+    if previous is None:
+        poses = backend.sample_heap(list(objects), derive_rng(seed, name, 0, STREAM_SETTLE))
+        return list(range(len(objects))), np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4)
+    state = previous.get("heap_after")
+    if state is None:
+        raise ValueError(
+            f"{name} pick {previous.get('pick')}: the record has no heap_after "
+            f"(stop_reason {previous.get('stop_reason')!r}), so no heap follows it"
+        )
+    present = [int(k) for k in state["present"]]
+    poses = np.asarray(state["poses"], dtype=np.float64).reshape(-1, 4, 4)
+    return present, poses
+
+
+def observe_heap(backend, config: EvaluationConfig, name: str, pick: int, objects, present,
+                 poses, planner):  # fmt: skip
+    """What the planner sees at pick ``pick`` of bin ``name``: ``(observation, T_world_camera)``.
+
+    The heap of ``present`` (indices into the bin's ``objects``) at ``poses`` rendered with the
+    camera and noise of (bin, pick); a known-model planner also gets every model in its pose
+    with a hand-alignment error drawn per (bin, pick, object), as in the novel protocol.
+    """
+    seed = config.seed
+    current = [objects[k] for k in present]
+    poses = np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4)
+    depth, T_world_camera = backend.render_heap(
+        current, poses,
+        derive_rng(seed, name, pick, STREAM_CAMERA),
+        derive_rng(seed, name, pick, STREAM_NOISE),
+    )  # fmt: skip
+    given = poses
+    if getattr(planner, "requires_model", False):  # each object aligned by hand
+        given = np.stack([
+            sample_alignment_error(
+                o, T, config.execution_noise, derive_rng(seed, name, pick, STREAM_ALIGN, k)
+            )
+            for k, o, T in zip(present, current, poses)
+        ])  # fmt: skip
+    return backend.heap_observation(depth, current, given, planner), T_world_camera
+
+
+def derive_plan_rng(seed: int, name: str, pick: int, planner: str) -> np.random.Generator:
+    """The planner's randomness at pick ``pick`` of bin ``name``."""
+    return derive_rng(seed, name, pick, STREAM_PLAN, compute_stable_hash(planner))
 
 
 def run_unit(backend, config: EvaluationConfig, unit: BinUnit, emit) -> None:
@@ -121,14 +208,10 @@ def run_unit(backend, config: EvaluationConfig, unit: BinUnit, emit) -> None:
     bin_objects = [list(m) for m in members]
     try:
         objects = [backend.load_object(s, n) for s, n, _ in members]
+        present, poses = compute_heap_before(backend, seed, name, objects, unit.resume)
         if unit.resume is None:
-            present = list(range(len(objects)))
-            poses = backend.sample_heap(objects, derive_rng(seed, name, 0, STREAM_SETTLE))
             pick, consecutive = 0, 0
         else:
-            state = unit.resume["heap_after"]
-            present = [int(k) for k in state["present"]]
-            poses = np.asarray(state["poses"], dtype=np.float64).reshape(-1, 4, 4)
             pick, consecutive = unit.resume["pick"] + 1, unit.resume["consecutive_failures"]
         planner = backend.create_planner(planner_name, config.planner_params.get(planner_name, {}))
     except Exception as exc:
@@ -149,22 +232,10 @@ def run_unit(backend, config: EvaluationConfig, unit: BinUnit, emit) -> None:
         grasp, quality, elapsed, error, T_world_camera = None, None, None, None, None
         result, reason = None, None
         try:
-            depth, T_world_camera = backend.render_heap(
-                current, poses,
-                derive_rng(seed, name, pick, STREAM_CAMERA),
-                derive_rng(seed, name, pick, STREAM_NOISE),
-            )  # fmt: skip
-            given = poses
-            if model_known:  # each object aligned by hand, as in the novel protocol
-                given = np.stack([
-                    sample_alignment_error(
-                        o, T, config.execution_noise,
-                        derive_rng(seed, name, pick, STREAM_ALIGN, present[i]),
-                    )
-                    for i, (o, T) in enumerate(zip(current, poses))
-                ])  # fmt: skip
-            obs = backend.heap_observation(depth, current, given, planner)
-            plan_rng = derive_rng(seed, name, pick, STREAM_PLAN, compute_stable_hash(planner_name))
+            obs, T_world_camera = observe_heap(
+                backend, config, name, pick, objects, present, poses, planner
+            )
+            plan_rng = derive_plan_rng(seed, name, pick, planner_name)
             start = time.perf_counter()
             plan = planner.plan(obs, plan_rng)
             elapsed = time.perf_counter() - start
