@@ -9,6 +9,9 @@ Examples
     suctionkit inspect --run runs/eval                 # step through an evaluation's trials
     suctionkit inspect runs/eval#12                    # ... starting at trial 12
     suctionkit inspect --objects my_meshes mug         # an object of your own folder
+    suctionkit inspect --bin --object-sets basic,typical --objects-per-bin 6 --seed 0
+                                                       # a fresh heap: bin 0 of that bin run
+    suctionkit inspect --bin --results runs/bin        # step through a bin run's picks
 """
 
 from __future__ import annotations
@@ -24,8 +27,15 @@ from suctionkit.errors import ConfigError, SuctionKitError
 log = logging.getLogger(__name__)
 
 
+def _names(text: str) -> tuple[str, ...]:
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    if not names:
+        raise argparse.ArgumentTypeError(f"expected comma-separated names, got {text!r}")
+    return names
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from suctionkit.cli.objectargs import add_objects_argument, add_repair_argument
+    from suctionkit.cli.objectargs import add_objects_argument, add_repair_argument, positive_int
 
     parser.add_argument(
         "source",
@@ -44,8 +54,41 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="127.0.0.1",
         help="interface to bind (default 127.0.0.1: this machine only; 0.0.0.0 serves the network)",
     )
-    parser.add_argument("--run", metavar="FOLDER", help="an evaluation run folder to step through")
-    parser.add_argument("--seed", type=int, default=0, help="camera, noise and planner seed")
+    parser.add_argument(
+        "--run",
+        "--results",
+        dest="run",
+        metavar="FOLDER",
+        help="an evaluation run folder to step through (with --bin: a bin-protocol run)",
+    )
+    parser.add_argument(
+        "--bin",
+        action="store_true",
+        help="a heap in a bin: with --run/--results the picks of a `suctionkit evaluate "
+        "--protocol bin` run, else a fresh heap, bin 0 of such a run of --object-sets / "
+        "--objects, --objects-per-bin and --seed",
+    )
+    parser.add_argument(
+        "--object-sets",
+        type=_names,
+        default=None,
+        metavar="A,B",
+        help="with --bin: the object sets a fresh heap is drawn from (as `evaluate`; default "
+        "basic,typical,adversarial)",
+    )
+    parser.add_argument(
+        "--objects-per-bin",
+        type=positive_int,
+        default=None,
+        metavar="K",
+        help="with --bin: objects dropped into a fresh heap (as `evaluate`; default 6)",
+    )
+    parser.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="camera, noise and planner seed (with --bin: the bin run's seed)",
+    )
     parser.add_argument(
         "--cup-radius-mm", type=float, default=None, help="initial cup radius (default 7.5)"
     )
@@ -82,8 +125,58 @@ def _start_index(trials, start: str | None) -> int:
     raise ConfigError(f"no trial of object {start!r} in the run; its objects are {names}")
 
 
+def create_bin_inspector(args: argparse.Namespace):
+    """The :class:`~suctionkit.inspector.heap_app.BinInspector` of ``inspect --bin``."""
+    from suctionkit.inspector.heap_app import BinInspector
+    from suctionkit.inspector.heaps import load_bin_run, sample_fresh_heap
+
+    run, _ = _split_run(args.source, args.run)
+    if run is None and args.source is not None:
+        raise ConfigError(
+            f"inspect --bin: {args.source!r} is not a run folder with trials.jsonl; give a bin "
+            "run's folder (--results DIR) or nothing for a fresh heap"
+        )
+    common = dict(planner=args.planner, host=args.host, port=args.port, seed=args.seed)
+    if run is not None:
+        given = [
+            "--" + option.replace("_", "-")
+            for option in ("object_sets", "objects", "objects_per_bin")
+            if getattr(args, option, None) is not None
+        ]
+        if given:
+            raise ConfigError(
+                f"inspect --bin --results {run!r}: {', '.join(given)} choose a fresh heap's "
+                "objects; a run's heaps are its own"
+            )
+        bin_run = load_bin_run(run)
+        log.info("bin run %s: %d picks by %s", run, len(bin_run.picks), bin_run.planners)
+        return BinInspector(run=bin_run, **common)
+    from evaluation.config import EvaluationConfig
+
+    object_sets = args.object_sets
+    if getattr(args, "objects", None):
+        object_sets = (*(object_sets or ()), args.objects)
+    changes = {"protocols": ("bin",), "seed": args.seed, "repair": getattr(args, "repair", "auto")}
+    if object_sets is not None:
+        changes["object_sets"] = object_sets
+    if args.objects_per_bin is not None:
+        changes["objects_per_bin"] = args.objects_per_bin
+    config = EvaluationConfig(**changes)
+    if args.planner is not None:
+        import planners
+
+        planners.get_spec(args.planner)  # an unknown name fails here, before the heap settles
+    return BinInspector(sample_fresh_heap(config), **common)
+
+
 def create_inspector(args: argparse.Namespace):
     """The :class:`~suctionkit.inspector.app.Inspector` that ``args`` ask for (serving)."""
+    if getattr(args, "bin", False):
+        return create_bin_inspector(args)
+    for option in ("object_sets", "objects_per_bin"):
+        if getattr(args, option, None) is not None:
+            option = "--" + option.replace("_", "-")
+            raise ConfigError(f"{option} chooses the objects of a heap; it needs --bin")
     from suctionkit.cup import SuctionCup
     from suctionkit.inspector.app import Inspector
     from suctionkit.inspector.sources import load_run, load_trial_object, resolve_object
@@ -95,6 +188,9 @@ def create_inspector(args: argparse.Namespace):
     run, start = _split_run(args.source, args.run)
     if run is not None:
         config, trials = load_run(run)
+        if all(t.protocol == "bin" for t in trials):
+            log.info("%s is a bin-protocol run: opening the bin inspector", run)
+            return create_bin_inspector(args)
         first = _start_index(trials, start)
         log.info("run %s: %d trials, starting at trial %d", run, len(trials), first)
         return Inspector(

@@ -92,6 +92,10 @@ class InspectorScene:
     def T_world_camera(self) -> np.ndarray:
         return self.depth.T_world_camera
 
+    def observe(self, planner):
+        """What ``planner`` sees of the scene (:func:`create_observation`)."""
+        return create_observation(self, planner)
+
 
 @dataclass(frozen=True, eq=False)
 class CandidateSet:
@@ -257,7 +261,8 @@ def compute_candidates(
 
     Parameters
     ----------
-    scene : InspectorScene
+    scene : InspectorScene or HeapView
+        Anything with ``observe(planner) -> Observation``.
     planner : str
         A name from ``planners.available()``.
     rng : numpy.random.Generator
@@ -276,7 +281,7 @@ def compute_candidates(
 
     try:
         p = planners.create(planner, **(params or {}))
-        obs = create_observation(scene, p)
+        obs = scene.observe(p)
         plan = p.plan(obs, rng=rng)
         candidates, chosen = plan.candidates, plan.grasp
         if candidates.frame != "world":
@@ -449,20 +454,7 @@ class Inspector:
         self.candidates: CandidateSet | None = None
         self.seal = None
 
-        with contextlib.redirect_stdout(io.StringIO()):  # viser prints a banner; we log
-            self.server = viser.ViserServer(host=host, port=port, verbose=False)
-        if port and self.server.get_port() != port:
-            log.warning("port %d is taken; serving on %d", port, self.server.get_port())
-        self.server.gui.configure_theme(show_share_button=False)
-        self.server.scene.set_up_direction("+z")
-        # Plain lights instead of the image-based environment map: prefiltering the map costs
-        # seconds per page load in software WebGL (headless browsers, remote desktops).
-        self.server.scene.configure_environment_map(None)
-        self.server.scene.configure_default_lights(True, cast_shadow=False)
-        self.server.scene.add_light_hemisphere(
-            "/lights/sky", sky_color=(255, 255, 255), ground_color=(120, 120, 130),
-            intensity=1.2, position=(0.0, 0.0, 1.0),
-        )  # fmt: skip
+        self.server = create_server(viser, host, port)
         try:
             self._build_gui(planner, first_trial)
             with self._lock:
@@ -735,16 +727,7 @@ class Inspector:
 
     def frame_camera(self, look_at, distance_m: float, direction=(0.9, -1.0, 0.9)) -> None:
         """Point new and connected browsers' cameras at ``look_at`` from ``distance_m`` away."""
-        d = np.asarray(direction, dtype=np.float64)
-        look_at = np.asarray(look_at, dtype=np.float64)
-        position = look_at + distance_m * d / np.linalg.norm(d)
-        self.server.initial_camera.near = 0.002
-        self.server.initial_camera.fov = np.deg2rad(50.0)
-        self.server.initial_camera.look_at = look_at
-        self.server.initial_camera.position = position
-        for client in self.server.get_clients().values():
-            client.camera.look_at = look_at
-            client.camera.position = position
+        frame_camera(self.server, look_at, distance_m, direction)
 
     def _draw_candidates(self) -> None:
         c, scene = self.candidates, self.server.scene
@@ -878,6 +861,40 @@ class Inspector:
             index = drawing.compute_nearest_to_ray(points, event.ray_origin, event.ray_direction)
             if index >= 0:
                 self.select(self.candidates.rank_of(index))
+
+
+def create_server(viser, host: str, port: int):
+    """A quiet ``viser.ViserServer`` with the inspectors' theme, +z up and plain lights."""
+    with contextlib.redirect_stdout(io.StringIO()):  # viser prints a banner; we log
+        server = viser.ViserServer(host=host, port=port, verbose=False)
+    if port and server.get_port() != port:
+        log.warning("port %d is taken; serving on %d", port, server.get_port())
+    server.gui.configure_theme(show_share_button=False)
+    server.scene.set_up_direction("+z")
+    # Plain lights instead of the image-based environment map: prefiltering the map costs
+    # seconds per page load in software WebGL (headless browsers, remote desktops).
+    server.scene.configure_environment_map(None)
+    server.scene.configure_default_lights(True, cast_shadow=False)
+    server.scene.add_light_hemisphere(
+        "/lights/sky", sky_color=(255, 255, 255), ground_color=(120, 120, 130),
+        intensity=1.2, position=(0.0, 0.0, 1.0),
+    )  # fmt: skip
+    return server
+
+
+def frame_camera(server, look_at, distance_m: float, direction=(0.9, -1.0, 0.9)) -> None:
+    """Point a server's new and connected browsers' cameras at ``look_at`` from ``distance_m``
+    away along ``direction``."""
+    d = np.asarray(direction, dtype=np.float64)
+    look_at = np.asarray(look_at, dtype=np.float64)
+    position = look_at + distance_m * d / np.linalg.norm(d)
+    server.initial_camera.near = 0.002
+    server.initial_camera.fov = np.deg2rad(50.0)
+    server.initial_camera.look_at = look_at
+    server.initial_camera.position = position
+    for client in server.get_clients().values():
+        client.camera.look_at = look_at
+        client.camera.position = position
 
 
 def accepts_cup(planner: str) -> bool:

@@ -287,6 +287,36 @@ def colorize_depth(depth_m, cmap: str = "viridis", missing_rgb=(0, 0, 0)) -> np.
     return image
 
 
+BACKGROUND_RGB = np.array([150, 160, 175], dtype=np.uint8)
+"""Colour of label 0 (no segment: floor, walls) in :func:`compute_segment_colors`."""
+
+
+def compute_segment_colors(labels, cmap: str = "tab10") -> np.ndarray:
+    """A colour per segment label: 0 (background) grey, label ``k >= 1`` the ``(k - 1)``-th
+    colour of a qualitative matplotlib colormap (repeating past its last colour).
+
+    Parameters
+    ----------
+    labels : (...) int
+        Segment labels (:func:`suctionkit.segmentation.segment_objects`).
+    cmap : str
+        A qualitative (``ListedColormap``) colormap name.
+
+    Returns
+    -------
+    colors : (..., 3) uint8
+    """
+    from matplotlib import colormaps
+
+    labels = np.asarray(labels)
+    if not np.issubdtype(labels.dtype, np.integer) or (labels.size and labels.min() < 0):
+        raise GraspError(f"segment labels must be integers >= 0, got dtype {labels.dtype}")
+    palette = np.rint(np.asarray(colormaps[cmap].colors)[:, :3] * 255).astype(np.uint8)
+    colors = palette[(np.maximum(labels, 1) - 1) % len(palette)]
+    colors[labels == 0] = BACKGROUND_RGB
+    return colors
+
+
 def format_percent(value: float) -> str:
     """``0.042 -> "4.2 %"``; NaN reads as "n/a", infinity as "inf" (a ray missed)."""
     if np.isnan(value):
