@@ -125,9 +125,10 @@ def test_centroid_planner_on_a_two_box_heap_uses_the_centroid_of_the_box_under_i
     assert np.linalg.norm(p - [x, y, e[2]]) < 4e-3
     cloud = compute_object_cloud(obs)
     camera_points = obs.to_frame(plan.candidates, "camera").points
-    centroids = np.linalg.inv(depth.T_world_camera) @ np.array(
-        [[x0, y0, ex[2], 1.0] for ex, (x0, y0) in spec]
-    ).T
+    centroids = (
+        np.linalg.inv(depth.T_world_camera)
+        @ np.array([[x0, y0, ex[2], 1.0] for ex, (x0, y0) in spec]).T
+    )
     got = cloud.compute_centroids_at(camera_points)
     for i, q in enumerate(plan.candidates.points):  # each candidate: its own box
         j = int(np.argmin([abs(q[0] - x0) for _, (x0, _) in spec]))
@@ -327,3 +328,129 @@ def test_bin_protocol_does_not_depend_on_the_worker_count(box_folder, tmp_path):
     one = run_evaluation(config, tmp_path / "one", workers=1)
     two = run_evaluation(config, tmp_path / "two", workers=2)
     assert strip(one) == strip(two)
+
+
+# ----------------------------------------------------------------------------- the inspector
+@pytest.fixture(scope="module")
+def bin_run(box_folder, tmp_path_factory):
+    """A tiny bin run: one bin of the three boxes, cleared by two planners."""
+    from evaluation.config import EvaluationConfig
+    from evaluation.runner import run_evaluation
+
+    config = EvaluationConfig(
+        protocols=("bin",), object_sets=(box_folder,), planners=("planarity_centroid", "centroid"),
+        bins=1, objects_per_bin=3, max_consecutive_failures=2,
+    )  # fmt: skip
+    folder = tmp_path_factory.mktemp("bin_run")
+    records = run_evaluation(config, folder)
+    return folder, config, records
+
+
+def test_a_bin_run_rebuilds_the_heap_and_the_image_of_every_pick(bin_run):
+    """Each pick's heap is the previous pick's heap_after (the bin's settled heap for the
+    first), seen by the pick's recorded camera, and re-planning it with the pick's randomness
+    gives the executed grasp back."""
+    from suctionkit.inspector.app import compute_candidates
+    from suctionkit.inspector.heaps import load_bin_run, sample_fresh_heap
+
+    folder, config, records = bin_run
+    run = load_bin_run(folder)
+    assert run.planners == ["planarity_centroid", "centroid"] and run.bins("centroid") == [0]
+    for planner in run.planners:
+        picks = run.picks_of(planner, 0)
+        mine = [r for r in records if r["planner"] == planner]
+        assert [p.pick for p in picks] == [r["pick"] for r in mine] == list(range(len(mine)))
+        assert len(picks) >= 2  # a first pick and at least one rebuilt from a heap_after
+        for k, pick in enumerate(picks):
+            view = run.create_view(pick)
+            record = pick.record
+            assert len(view.objects) == record["objects_before"]
+            if k > 0:
+                after = picks[k - 1].record["heap_after"]
+                assert list(view.present) == after["present"]
+                np.testing.assert_array_equal(view.T_world_objects, after["poses"])
+            np.testing.assert_array_equal(view.T_world_camera, record["T_world_camera"])
+            # The object the cup touched is in the rebuilt heap, in its recorded pose.
+            touched = [
+                i for i, n in enumerate(view.object_names)
+                if n == record["picked_object"]
+                and np.array_equal(view.T_world_objects[i], record["T_world_object"])
+            ]  # fmt: skip
+            assert len(touched) == 1, (planner, k)
+            assert 1 <= view.segments.max() <= len(view.objects) + 2
+            assert set(np.unique(view.cloud_segments)) <= set(np.unique(view.segments))
+            params = config.planner_params.get(planner, {})
+            c = compute_candidates(view, planner, run.plan_rng(pick), params)
+            assert c.error == "" and c.chosen >= 0
+            np.testing.assert_allclose(
+                c.grasps.points[c.chosen], record["grasp"]["point"], rtol=0, atol=1e-12
+            )
+    # A fresh heap of the run's config is the run's bin 0 before its first pick.
+    first = run.create_view(run.picks_of("centroid", 0)[0])
+    fresh = sample_fresh_heap(run.config)
+    assert fresh.object_names == first.object_names
+    np.testing.assert_array_equal(fresh.T_world_objects, first.T_world_objects)
+    np.testing.assert_array_equal(fresh.depth.depth_m, first.depth.depth_m)
+
+
+def test_bin_run_folders_without_bin_records_or_a_previous_pick_are_named(bin_run, tmp_path):
+    from suctionkit.errors import ConfigError
+    from suctionkit.inspector.heaps import load_bin_run
+
+    folder, _, records = bin_run
+    with pytest.raises(ConfigError, match=rf"{tmp_path}.*no trials.jsonl"):
+        load_bin_run(tmp_path)
+    novel = {**records[0], "protocol": "novel", "object": "box_cube"}
+    (tmp_path / "trials.jsonl").write_text(json.dumps(novel) + "\n")
+    with pytest.raises(ConfigError, match=rf"{tmp_path}.*no bin-protocol records.*'novel'"):
+        load_bin_run(tmp_path)
+    lines = (folder / "trials.jsonl").read_text().splitlines(keepends=True)
+    (tmp_path / "trials.jsonl").write_text("".join(lines))
+    with pytest.raises(ConfigError, match="no config.json"):
+        load_bin_run(tmp_path)
+    (tmp_path / "config.json").write_text((folder / "config.json").read_text())
+    (tmp_path / "trials.jsonl").write_text("".join(lines[1:]))  # pick 0 of the first planner lost
+    run = load_bin_run(tmp_path)
+    pick = run.picks_of(records[0]["planner"], 0)[0]
+    assert pick.pick == 1
+    with pytest.raises(ConfigError, match="no record of bin-000 pick 0 by planarity_centroid"):
+        run.create_view(pick)
+
+
+def test_bin_inspector_steps_through_a_runs_picks_and_planners(bin_run):
+    from suctionkit.errors import ConfigError
+    from suctionkit.inspector.heap_app import PICKED_RGB, BinInspector
+    from suctionkit.inspector.heaps import load_bin_run
+
+    folder, _, records = bin_run
+    run = load_bin_run(folder)
+    with pytest.raises(ConfigError, match="has no picks by it; its planners are"):
+        BinInspector(run=run, planner="fc_gqcnn", port=0)
+    inspector = BinInspector(run=run, port=0)
+    try:
+        mine = [r for r in records if r["planner"] == "planarity_centroid"]
+        assert inspector.pick.pick == 0 and inspector.view.pick == 0
+        assert f"1 of {len(mine)} picks" in inspector.gui_pick_text.content
+        inspector.gui_next.value = True  # as a click in the browser does
+        assert inspector.pick.pick == 1 and len(inspector.view.objects) == mine[1]["objects_before"]
+        assert "`bin-000` pick 1" in inspector.gui_pick_text.content
+        label = inspector.server.scene.get_handle_by_name("/chosen_label")
+        outcome = "success" if mine[1]["success"] else "failure"
+        assert label.text == f"executed: {outcome} ({mine[1]['reason']})"
+        # One mesh per object in the bin, the touched one highlighted.
+        meshes = [
+            inspector.server.scene.get_handle_by_name(f"/heap/object_{i}")
+            for i in range(len(inspector.view.objects))
+        ]
+        assert all(m is not None for m in meshes)
+        assert sum(tuple(m.color) == PICKED_RGB for m in meshes) == 1
+        assert inspector.server.scene.get_handle_by_name(f"/heap/object_{len(meshes)}") is None
+        inspector.gui_pick.value = len(mine) - 1
+        assert inspector.gui_next.disabled and "the bin ends here" in (
+            inspector.gui_pick_text.content
+        )
+        inspector.gui_planner.value = "centroid"  # another planner: its bin from the start
+        assert inspector.pick.planner == "centroid" and inspector.pick.pick == 0
+        assert "`centroid`" in inspector.gui_plan_text.content
+    finally:
+        inspector.close()

@@ -345,6 +345,54 @@ def test_cli_reports_a_bad_source_and_exits_2(capsys, tmp_path):
     assert "broken.obj" in capsys.readouterr().err
 
 
+def test_segment_colors_are_grey_for_the_background_and_one_colour_per_label():
+    labels = np.array([[0, 1, 2], [2, 11, 0]], dtype=np.int32)
+    c = drawing.compute_segment_colors(labels)
+    assert c.shape == (2, 3, 3) and c.dtype == np.uint8
+    np.testing.assert_array_equal(c[0, 0], drawing.BACKGROUND_RGB)
+    np.testing.assert_array_equal(c[1, 2], drawing.BACKGROUND_RGB)
+    np.testing.assert_array_equal(c[0, 2], c[1, 0])  # same label, same colour
+    assert not np.array_equal(c[0, 1], c[0, 2])  # neighbouring labels differ
+    np.testing.assert_array_equal(c[1, 1], c[0, 1])  # tab10 repeats after ten labels
+    assert not any(np.array_equal(c[0, k], drawing.BACKGROUND_RGB) for k in (1, 2))
+    with pytest.raises(GraspError, match="integers >= 0"):
+        drawing.compute_segment_colors(np.array([0.5]))
+    with pytest.raises(GraspError, match="integers >= 0"):
+        drawing.compute_segment_colors(np.array([-1]))
+
+
+def test_cli_bin_options_name_the_bad_input_and_exit_2(capsys, tmp_path):
+    import argparse
+    import json
+
+    from suctionkit.cli import inspect as cli
+
+    parser = argparse.ArgumentParser()
+    cli.add_arguments(parser)
+
+    def run(*argv):
+        code = cli.run(parser.parse_args([*argv, "--port", "0"]))
+        return code, capsys.readouterr().err
+
+    code, err = run("basic/box_cube", "--objects-per-bin", "3")
+    assert code == 2 and "--objects-per-bin" in err and "needs --bin" in err
+    code, err = run("--bin", "basic/box_cube")
+    assert code == 2 and "'basic/box_cube' is not a run folder" in err
+    code, err = run("--bin", "--results", str(tmp_path))
+    assert code == 2 and str(tmp_path) in err and "no trials.jsonl" in err
+    novel = {"protocol": "novel", "object": "box_cube", "planner": "centroid", "trial": 0}
+    (tmp_path / "trials.jsonl").write_text(json.dumps(novel) + "\n")
+    code, err = run("--bin", "--results", str(tmp_path))
+    assert code == 2 and str(tmp_path) in err and "no bin-protocol records" in err
+    code, err = run("--bin", str(tmp_path), "--object-sets", "basic")
+    assert code == 2 and "--object-sets choose a fresh heap's objects" in err
+    code, err = run("--bin", "--planner", "no_such_planner")
+    assert code == 2 and "unknown planner 'no_such_planner'" in err
+    with pytest.raises(SystemExit):
+        parser.parse_args(["--bin", "--objects-per-bin", "0"])
+    assert "expected an integer >= 1" in capsys.readouterr().err
+
+
 def test_a_run_trial_reopens_with_its_own_image_candidates_and_grasp(tmp_path, monkeypatch):
     """From runner-written records, the inspector rebuilds a trial's camera and noise from its
     seed, re-runs the trial's planner with the trial's randomness, and finds the executed grasp

@@ -92,3 +92,66 @@ def test_page_draws_the_scene_and_a_cup_radius_change_redraws_the_springs(inspec
         # Browser side: the canvas shows it.
         widened = wait_for_canvas_change(page, zoomed, timeout_s=30)
         assert count_changed_pixels(zoomed, widened) > 200
+
+
+@pytest.fixture(scope="module")
+def bin_inspector(tmp_path_factory):
+    """``suctionkit inspect --bin --results RUN`` on a tiny bin run of three boxes."""
+    pytest.importorskip("pybullet")
+    import argparse
+
+    import trimesh
+
+    from evaluation.config import EvaluationConfig
+    from evaluation.runner import run_evaluation
+    from suctionkit.cli import inspect as cli
+
+    root = tmp_path_factory.mktemp("bin")
+    folder = root / "objects" / "basic"
+    folder.mkdir(parents=True)
+    for name, extents in (("small", (0.04, 0.03, 0.03)), ("flat", (0.06, 0.05, 0.02)),
+                          ("cube", (0.04, 0.04, 0.04))):  # fmt: skip
+        trimesh.creation.box(extents=extents).export(folder / f"{name}.stl")
+    config = EvaluationConfig(
+        protocols=("bin",), object_sets=(str(root / "objects"),),
+        planners=("planarity_centroid",), bins=1, objects_per_bin=3, max_consecutive_failures=2,
+    )  # fmt: skip
+    run_evaluation(config, root / "run")
+    parser = argparse.ArgumentParser()
+    cli.add_arguments(parser)
+    inspector = cli.create_inspector(
+        parser.parse_args(["--bin", "--results", str(root / "run"), "--port", "0"])
+    )
+    yield inspector
+    inspector.close()
+
+
+def test_bin_page_draws_the_heap_and_the_next_pick_redraws_it(bin_inspector):
+    from suctionkit.inspector.screenshot import (
+        count_changed_pixels,
+        count_foreground_pixels,
+        open_page,
+        wait_for_canvas_change,
+        wait_for_stable_canvas,
+    )
+
+    inspector = bin_inspector
+    assert inspector.pick.pick == 0 and len(inspector.view.objects) == 3
+    assert len(inspector.candidates) > 0
+    with open_page(inspector.url, width_px=800, height_px=600) as page:
+        scene = wait_for_stable_canvas(page)
+        assert count_foreground_pixels(scene) > 0.02 * scene.shape[0] * scene.shape[1]
+        assert len(np.unique(scene.reshape(-1, 3), axis=0)) > 200
+        # The heap's meshes are on the page: hiding them changes the canvas.
+        inspector._show_boxes["/heap"].value = False
+        hidden = wait_for_canvas_change(page, scene)
+        assert count_changed_pixels(scene, hidden) > 500
+        inspector._show_boxes["/heap"].value = True
+        shown = wait_for_canvas_change(page, hidden)
+        assert count_changed_pixels(hidden, shown) > 500
+        shown = wait_for_stable_canvas(page)
+        # The next pick: another heap (or the same one, seen by another camera).
+        inspector.gui_next.value = True
+        assert inspector.pick.pick == 1
+        after = wait_for_canvas_change(page, shown)
+        assert count_changed_pixels(shown, after) > 200
