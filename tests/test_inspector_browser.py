@@ -143,10 +143,10 @@ def test_bin_page_draws_the_heap_and_the_next_pick_redraws_it(bin_inspector):
         assert count_foreground_pixels(scene) > 0.02 * scene.shape[0] * scene.shape[1]
         assert len(np.unique(scene.reshape(-1, 3), axis=0)) > 200
         # The heap's meshes are on the page: hiding them changes the canvas.
-        inspector._show_boxes["/heap"].value = False
+        inspector.gui_visible["/heap"].value = False
         hidden = wait_for_canvas_change(page, scene)
         assert count_changed_pixels(scene, hidden) > 500
-        inspector._show_boxes["/heap"].value = True
+        inspector.gui_visible["/heap"].value = True
         shown = wait_for_canvas_change(page, hidden)
         assert count_changed_pixels(hidden, shown) > 500
         shown = wait_for_stable_canvas(page)

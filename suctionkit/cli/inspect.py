@@ -35,6 +35,7 @@ def _names(text: str) -> tuple[str, ...]:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from evaluation.config import DEFAULT_OBJECT_SETS
     from suctionkit.cli.objectargs import add_objects_argument, add_repair_argument, positive_int
 
     parser.add_argument(
@@ -74,7 +75,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="A,B",
         help="with --bin: the object sets a fresh heap is drawn from (as `evaluate`; default "
-        "basic,typical,adversarial)",
+        f"{','.join(DEFAULT_OBJECT_SETS)})",
     )
     parser.add_argument(
         "--objects-per-bin",
@@ -87,7 +88,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--seed",
         type=int,
         default=0,
-        help="camera, noise and planner seed (with --bin: the bin run's seed)",
+        help="camera, noise and planner seed (a fresh --bin heap: the seed of the bin run whose "
+        "bin 0 it is; a run's heaps use the run's seed)",
     )
     parser.add_argument(
         "--cup-radius-mm", type=float, default=None, help="initial cup radius (default 7.5)"

@@ -91,6 +91,9 @@ class BinInspector:
     pick : BinPick or None
         The run's pick shown (None for a fresh heap).
     candidates : CandidateSet
+    gui_visible : dict
+        The "Show" checkboxes by scene node (``"/cloud"``, ``"/heap"``, ``"/candidates"``,
+        ``"/camera"``).
     """
 
     def __init__(
@@ -208,7 +211,7 @@ class BinInspector:
             self.gui_depth = gui.add_image(np.zeros((48, 64, 3), np.uint8), format="jpeg")
         with gui.add_folder("Segments"):
             self.gui_segments = gui.add_image(np.zeros((48, 64, 3), np.uint8), format="png")
-        self._show_boxes = {}
+        self.gui_visible = {}
         with gui.add_folder("Show", expand_by_default=False):
             for label, node in (
                 ("point cloud", "/cloud"),
@@ -218,7 +221,7 @@ class BinInspector:
             ):
                 box = gui.add_checkbox(label, True)
                 box.on_update(lambda e, node=node: self._set_visible(node, e.target.value))
-                self._show_boxes[node] = box
+                self.gui_visible[node] = box
 
     def _locked(self, fn, *args) -> None:
         with self._lock:
@@ -310,7 +313,7 @@ class BinInspector:
             self._object_handles.append(handle)
         colors = drawing.compute_segment_colors(v.cloud_segments)
         scene.add_point_cloud(
-            "/cloud", v.cloud_world.astype(np.float32), colors=colors, point_size=0.0012,
+            "/cloud", v.cloud_world.astype(np.float32), colors=colors, point_size=0.0009,
             point_shape="circle", precision="float32",
         )  # fmt: skip
         K = v.depth.intrinsics
@@ -354,11 +357,11 @@ class BinInspector:
             tip = g.points[c.chosen] - 0.5 * length * v
             scene.add_arrows(
                 "/chosen",
-                drawing.compute_grasp_arrows(tip[None], v[None], 1.5 * length),
+                drawing.compute_grasp_arrows(tip[None], v[None], 2.0 * length),
                 CHOSEN_RGB,
-                shaft_radius=0.04 * length,
-                head_radius=0.1 * length,
-                head_length=0.25 * length,
+                shaft_radius=0.08 * length,
+                head_radius=0.2 * length,
+                head_length=0.4 * length,
             )
         else:
             self._remove("/chosen")
@@ -367,7 +370,7 @@ class BinInspector:
             scene.add_label(
                 "/chosen_label",
                 f"executed: {outcome} ({self.pick.reason})",
-                position=tip - 1.5 * length * v,
+                position=tip - 2.0 * length * v,
                 anchor="bottom-center",
             )
         else:
@@ -379,15 +382,16 @@ class BinInspector:
             q = g.qualities[c.chosen] if c.chosen >= 0 else np.nan
             what = "executed" if c.recorded else "chosen"
             best = "no grasp chosen" if c.chosen < 0 else f"{what} grasp quality {_fmt(q)}"
-            on = len(np.unique(self._segments_of(g.points[g.valid]))) if len(g) else 0
+            on = len(np.unique(self.segments_of(g.points[g.valid]))) if len(g) else 0
             text = f"`{c.planner}`: {len(c)} candidates on {on} segments, {best}."
         self.gui_plan_text.content = (
             f"{text}\n\nArrows (best {len(shown)} of {len(c)}): quality red (0) to green (1); "
             "the blue one is the " + ("executed" if c.recorded else "chosen") + " grasp."
         )
 
-    def _segments_of(self, points_world: np.ndarray) -> np.ndarray:
-        """The segment under each world point (0 outside every segment or the image)."""
+    def segments_of(self, points_world: np.ndarray) -> np.ndarray:
+        """(M,) int32: the segments under those of ``points_world`` that project onto one in
+        the view's image (points off every segment are left out)."""
         v = self.view
         px = v.depth.intrinsics.project(
             transform_points(invert_transform(v.T_world_camera), points_world)
@@ -400,6 +404,6 @@ class BinInspector:
         return labels[labels > 0]
 
     def _apply_visibility(self) -> None:
-        for node, box in self._show_boxes.items():
+        for node, box in self.gui_visible.items():
             if not box.value:
                 self._set_visible(node, False)
