@@ -1,7 +1,7 @@
 """Learned planners: a GQ-CNN (paper Sec. VI) with the cross-entropy method, and its dense,
 fully convolutional form (Dex-Net 4.0 FC-GQ-CNN style).
 
-``gqcnn`` / ``gqcnn_adv`` / ``gqcnn_image`` / ``gqcnn_centroid``
+``gqcnn`` / ``gqcnn_paper`` / ``gqcnn_adv`` / ``gqcnn_image`` / ``gqcnn_centroid``
     The cross-entropy method with the authors' replication settings: 250 seed grasps drawn
     uniformly over qualifying object pixels (approach = inward image normal, within
     ``max_approach_angle_deg`` of the optical axis), then 3 iterations of: keep the top 25 % by
@@ -291,12 +291,22 @@ class LearnedPlanner(Planner):
 
 
 class GQCNNPlanner(LearnedPlanner):
-    """Learned: GQ-CNN (Dex-Net 3.0 weights) with the cross-entropy method (paper VI).
+    """Learned: the paper's GQ-CNN policy, the cross-entropy method (paper VI), on the
+    project's best shipped network.
+
+    ``weights=None`` is ``gqcnn-dn3-centroid-soft``: architecture ``gqcnn-cpu-of-c`` (the
+    paper's image and pose streams plus the grasp's distance to the centroid of the object's
+    visible points), trained on the ``dexnet3-image`` preset (image-drawn grasps, calibrated
+    labels) with the robustness target (``suctionkit train --target robustness``). It was chosen
+    over the paper's network (``gqcnn_paper``) and the binary-target centroid network
+    (``gqcnn_centroid``) on validation objects of the training families (seed 2), never on the
+    test set: ``docs/results/validation_gqcnn_choice.json``.
 
     Parameters
     ----------
     weights : path, optional
-        Checkpoint (``NAME.safetensors`` with ``NAME.json``); None: the shipped ``gqcnn-dn3``.
+        Checkpoint (``NAME.safetensors`` with ``NAME.json``); None: the shipped
+        ``gqcnn-dn3-centroid-soft``.
     num_seed_samples : int
         Seed grasps (authors: 250).
     num_gmm_samples : int
@@ -357,6 +367,8 @@ class GQCNNPlanner(LearnedPlanner):
         self.margin_px = margin_px
         self.num_threads = num_threads
 
+    default_weights = "gqcnn-dn3-centroid-soft"
+
     def _sample_candidates(self, obs, context: LearnedContext, rng) -> SuctionGrasps:
         from sklearn.exceptions import ConvergenceWarning
         from sklearn.mixture import GaussianMixture
@@ -415,6 +427,18 @@ class GQCNNPlanner(LearnedPlanner):
         return grasps
 
 
+class GQCNNPaperPlanner(GQCNNPlanner):
+    """Learned: the paper's GQ-CNN as the paper trained it, with the cross-entropy method.
+
+    The same policy and parameters as ``gqcnn`` (:class:`GQCNNPlanner`); ``weights=None`` is the
+    shipped ``gqcnn-dn3`` model: the paper's inputs (thumbnail, gripper depth, approach angle),
+    architecture ``gqcnn-cpu-of``, trained on the ``dexnet3`` preset's mesh grasps with the
+    binary label (the paper's Table III row).
+    """
+
+    default_weights = "gqcnn-dn3"
+
+
 class GQCNNImagePlanner(GQCNNPlanner):
     """Learned: GQ-CNN trained on the grasps a policy sees, with the cross-entropy method.
 
@@ -434,9 +458,10 @@ class GQCNNCentroidPlanner(GQCNNPlanner):
 
     The same policy and parameters as ``gqcnn`` (:class:`GQCNNPlanner`); ``weights=None`` is the
     shipped ``gqcnn-dn3-centroid`` model: architecture ``gqcnn-cpu-of-c`` trained on the
-    ``dexnet3-image`` preset. A 96 px crop shows a patch of the object, not where its mass is;
-    the distance from the grasp to the centroid of the object's visible points (the cue that
-    planarity-centroid ranks by) tells the network.
+    ``dexnet3-image`` preset with the binary label (``gqcnn``'s network with the paper's loss:
+    the ablation of the robustness target). A 96 px crop shows a patch of the object, not
+    where its mass is; the distance from the grasp to the centroid of the object's visible
+    points (the cue that planarity-centroid ranks by) tells the network.
     """
 
     default_weights = "gqcnn-dn3-centroid"

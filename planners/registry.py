@@ -135,7 +135,16 @@ BUILTIN_SPECS = (
     PlannerSpec(
         "gqcnn",
         "planners.learned:GQCNNPlanner",
-        "learned: GQ-CNN (Dex-Net 3.0 weights) with the cross-entropy method (paper VI)",
+        "learned: the paper's GQ-CNN policy, cross-entropy method (paper VI), on the best shipped "
+        "network (centroid input, robustness target)",
+        False,
+        "builtin",
+    ),
+    PlannerSpec(
+        "gqcnn_paper",
+        "planners.learned:GQCNNPaperPlanner",
+        "learned: the paper's GQ-CNN (its inputs, mesh grasps, binary label), cross-entropy "
+        "method (paper VI)",
         False,
         "builtin",
     ),

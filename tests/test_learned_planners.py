@@ -221,7 +221,8 @@ def _bundled_names() -> set[str]:
 
 
 @pytest.mark.parametrize(
-    "name", ["gqcnn-dn3", "gqcnn-adv", "gqcnn-dn3-image", "gqcnn-dn3-centroid"]
+    "name",
+    ["gqcnn-dn3", "gqcnn-adv", "gqcnn-dn3-image", "gqcnn-dn3-centroid", "gqcnn-dn3-centroid-soft"],
 )
 def test_shipped_models_load_and_their_cards_are_consistent(name):
     """Every shipped card: architecture, preset, metrics, label threshold; the retrained ones
@@ -234,7 +235,7 @@ def test_shipped_models_load_and_their_cards_are_consistent(name):
     assert weights.stat().st_size < 4e6  # a few MB at most
     model, card = load_model(path)  # checks spec, input size, checksum
     assert card["architecture"] == (
-        "gqcnn-cpu-of-c" if name == "gqcnn-dn3-centroid" else DEFAULT_ARCHITECTURE
+        "gqcnn-cpu-of-c" if name.startswith("gqcnn-dn3-centroid") else DEFAULT_ARCHITECTURE
     )
     training = card["training"]
     assert training["command"].startswith("suctionkit train --dataset")
@@ -243,6 +244,7 @@ def test_shipped_models_load_and_their_cards_are_consistent(name):
         "gqcnn-adv": "dexnet3-adv",
         "gqcnn-dn3-image": "dexnet3-image",
         "gqcnn-dn3-centroid": "dexnet3-image",
+        "gqcnn-dn3-centroid-soft": "dexnet3-image",
     }[name]
     assert training["dataset_card"].startswith("# Dex-Net 3.0 suction dataset")
     assert isinstance(training["seed"], int)
@@ -252,7 +254,11 @@ def test_shipped_models_load_and_their_cards_are_consistent(name):
         assert all(0.0 <= v <= 1.0 for v in values.values())
     # Retrained on the calibrated labels (issue 16) at the re-derived threshold 0.3
     # (docs/dataset.md); the others keep the authors' 0.2.
-    retrained = name in ("gqcnn-dn3", "gqcnn-dn3-centroid", "gqcnn-adv")
+    retrained = name in ("gqcnn-dn3", "gqcnn-dn3-centroid", "gqcnn-adv", "gqcnn-dn3-centroid-soft")
+    # gqcnn's network fits the label's sample mean (train --target robustness), the rest the
+    # binary label.
+    target = "robustness" if name == "gqcnn-dn3-centroid-soft" else "binary"
+    assert card["label"].get("target", "binary") == target
     assert card["label"]["threshold"] == (0.3 if retrained else 0.2)
     if retrained:
         noise = training["noise"]

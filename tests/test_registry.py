@@ -25,6 +25,7 @@ BUILTINS = {
     "wrench_resistance",
     "robust_wrench_resistance",
     "gqcnn",
+    "gqcnn_paper",
     "gqcnn_adv",
     "gqcnn_image",
     "gqcnn_centroid",
