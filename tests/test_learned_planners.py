@@ -252,21 +252,19 @@ def test_shipped_models_load_and_their_cards_are_consistent(name):
         values = card["metrics"][metric]
         assert set(values) == {"image_wise", "object_wise"}
         assert all(0.0 <= v <= 1.0 for v in values.values())
-    # Retrained on the calibrated labels (issue 16) at the re-derived threshold 0.3
-    # (docs/dataset.md); the others keep the authors' 0.2.
-    retrained = name in ("gqcnn-dn3", "gqcnn-dn3-centroid", "gqcnn-adv", "gqcnn-dn3-centroid-soft")
+    # Every shipped model was retrained on the calibrated labels (issue 16) at the re-derived
+    # threshold 0.3 (docs/dataset.md), on objects of the training families only.
     # gqcnn's network fits the label's sample mean (train --target robustness), the rest the
     # binary label.
     target = "robustness" if name == "gqcnn-dn3-centroid-soft" else "binary"
     assert card["label"].get("target", "binary") == target
-    assert card["label"]["threshold"] == (0.3 if retrained else 0.2)
-    if retrained:
-        noise = training["noise"]
-        noise_free_dataset = name in ("gqcnn-dn3", "gqcnn-adv")
-        assert noise["dataset"] == "none" if noise_free_dataset else noise["online"] == "none"
-        objects = [o["name"] for o in training["dataset_config"]["generation"]["objects"]]
-        families = {re.split(r"_s\d+_", o)[0] for o in objects}
-        assert objects and not families & _bundled_names()
+    assert card["label"]["threshold"] == 0.3
+    noise = training["noise"]
+    noise_free_dataset = name in ("gqcnn-dn3", "gqcnn-adv")
+    assert noise["dataset"] == "none" if noise_free_dataset else noise["online"] == "none"
+    objects = [o["name"] for o in training["dataset_config"]["generation"]["objects"]]
+    families = {re.split(r"_s\d+_", o)[0] for o in objects}
+    assert objects and not families & _bundled_names()
     norm = card["normalization"]
     assert float(model.image_std) == pytest.approx(norm["image_std"])
 
