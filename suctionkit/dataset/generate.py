@@ -106,6 +106,7 @@ STREAM_IMAGES = 3
 NOISE_MODELS = ("none", "paper", "carmine", "gp")
 """``DatasetConfig.noise`` values: none, the paper's training noise, or a sensor preset."""
 GRASP_SOURCES = ("mesh", "image")
+SCENES = ("single", "heap")
 GRASP_SOURCE_NOTES = {
     "mesh": "the paper's: surface points of the mesh, approached along the mesh normal",
     "image": "each image's own, drawn as the image planners draw candidates (noisy depth, "
@@ -136,8 +137,9 @@ class DatasetConfig(ConfigMixin):
         0.33 and 0.65 ms per grasp (``python scripts/label_repeatability.py --samples 10,25,50
         --objects 12``, 3,000 grasps on seed-2 validation objects,
         ``docs/results/label_repeatability.json``); 25 keeps generation near 2,000 datapoints/s.
-    target_mass_kg : float
-        Mass whose weight is the target wrench (authors' code: 1 kg).
+    target_mass_kg : float or "object"
+        Mass whose weight is the target wrench (authors' code: 1 kg); ``"object"``: each
+        object's own mass.
     max_approach_angle_deg : float
         Largest angle between approach and optical axis of a datapoint; the image planners sample
         candidates within the same limit.
@@ -174,6 +176,24 @@ class DatasetConfig(ConfigMixin):
         Default binary threshold stored for training (see :data:`LABEL_THRESHOLD`).
     datapoints_per_file : int
         Datapoints per packed tensor file.
+    scene : str
+        ``"single"`` (the paper's: one object on the table per task) or ``"heap"``: each task
+        is a heap of objects settled in a bin (:mod:`suctionkit.dataset.heap`), seen by the
+        bin's camera; grasps are drawn from each image over the whole heap as the image
+        planners draw them and labelled on the object they touch (needs
+        ``grasp_source="image"``).
+    heaps : int
+        Heaps (tasks) of a ``"heap"`` dataset.
+    objects_per_heap : int
+        Most objects in a heap (K); ``min_objects_per_heap`` the fewest (None: K). Each heap
+        draws its count uniformly between them, so the data holds the partly cleared heaps a
+        bin-picking run sees.
+    min_objects_per_heap : int or None
+    images_per_heap : int
+        Rendered images per heap (a camera and sensor noise each).
+    bin : dict, optional
+        The bin (:class:`suctionkit.heap.BinConfig` as a dict); None: its defaults (the bin
+        protocol's).
     contact_model : dict, optional
         A whole contact model (:class:`suctionkit.contact.model.ContactModel` as its dict; the
         CLI's ``--contact-model FILE``): its cup, perturbations, target mass (``"object"`` is
@@ -203,6 +223,12 @@ class DatasetConfig(ConfigMixin):
     datapoints_per_file: int = DEFAULT_DATAPOINTS_PER_FILE
     seed: int = 0
     contact_model: dict | None = None
+    scene: str = "single"
+    heaps: int = 100
+    objects_per_heap: int = 6
+    min_objects_per_heap: int | None = None
+    images_per_heap: int = 10
+    bin: dict | None = None
 
     def __post_init__(self) -> None:
         for name in (
@@ -212,10 +238,35 @@ class DatasetConfig(ConfigMixin):
             "num_robust_samples",
             "datapoints_per_file",
             "grasps_per_image",
+            "heaps",
+            "objects_per_heap",
+            "images_per_heap",
         ):
             value = getattr(self, name)
-            if int(value) != value or value < 1:
+            if isinstance(value, bool) or int(value) != value or value < 1:
                 raise ConfigError(f"DatasetConfig.{name}={value!r} must be a positive integer")
+        if self.scene not in SCENES:
+            raise ConfigError(
+                f"DatasetConfig.scene={self.scene!r}: use 'single' (one object per image) or "
+                "'heap' (objects settled in a bin)"
+            )
+        low = self.min_objects_per_heap
+        if low is not None and (
+            isinstance(low, bool) or int(low) != low or not 1 <= low <= self.objects_per_heap
+        ):
+            raise ConfigError(
+                f"DatasetConfig.min_objects_per_heap={low!r} must be an integer in "
+                f"[1, objects_per_heap={self.objects_per_heap}] or None"
+            )
+        if self.scene == "heap" and self.grasp_source != "image":
+            raise ConfigError(
+                f"DatasetConfig.scene='heap' draws each image's grasps over the heap; it needs "
+                f"grasp_source='image', got {self.grasp_source!r}"
+            )
+        if self.bin is not None:
+            from suctionkit.heap import BinConfig
+
+            object.__setattr__(self, "bin", BinConfig.from_dict(self.bin).to_dict())
         if not 0.0 <= self.max_approach_angle_deg <= 90.0:
             raise ConfigError(
                 f"DatasetConfig.max_approach_angle_deg={self.max_approach_angle_deg!r} "
@@ -225,8 +276,14 @@ class DatasetConfig(ConfigMixin):
             raise ConfigError(
                 f"DatasetConfig.label_threshold={self.label_threshold!r} must be in [0, 1)"
             )
-        if self.target_mass_kg <= 0:
-            raise ConfigError(f"DatasetConfig.target_mass_kg={self.target_mass_kg!r} must be > 0")
+        mass = self.target_mass_kg
+        if mass != "object" and (
+            isinstance(mass, (bool, str)) or not 0 < float(mass) < float("inf")
+        ):
+            raise ConfigError(
+                f"DatasetConfig.target_mass_kg={mass!r} must be a positive number of kilograms "
+                "or 'object' (each object's own mass)"
+            )
         if self.camera != "primesense":
             raise ConfigError(f"DatasetConfig.camera={self.camera!r}: known presets: primesense")
         if self.noise not in NOISE_MODELS:
@@ -257,15 +314,27 @@ class DatasetConfig(ConfigMixin):
                 )
             object.__setattr__(self, "contact_model", model.to_dict())
         object.__setattr__(self, "camera_radius_m", tuple(float(x) for x in self.camera_radius_m))
-        object.__setattr__(
-            self, "camera_polar_rad", tuple(float(x) for x in self.camera_polar_rad)
-        )
+        object.__setattr__(self, "camera_polar_rad", tuple(float(x) for x in self.camera_polar_rad))
 
     def to_dict(self) -> dict:
         data = super().to_dict()
         data["camera_radius_m"] = list(self.camera_radius_m)
         data["camera_polar_rad"] = list(self.camera_polar_rad)
+        if self.scene == "single":  # a single-object run's record (and resume) as before heaps
+            for name in HEAP_FIELDS:
+                data.pop(name)
         return data
+
+
+HEAP_FIELDS = (
+    "scene",
+    "heaps",
+    "objects_per_heap",
+    "min_objects_per_heap",
+    "images_per_heap",
+    "bin",
+)
+"""``DatasetConfig`` fields of heap scenes, left out of a single-object run's record."""
 
 
 # --------------------------------------------------------------------------------------------
@@ -327,7 +396,9 @@ def compute_robust_arguments(obj, config: DatasetConfig) -> dict:
     """Keyword arguments of :func:`compute_robustness` for ``obj`` under ``config``: J and the
     target mass, and with a ``contact_model`` its cup and perturbations as well."""
     if config.contact_model is None:
-        return {"num_samples": config.num_robust_samples, "mass_kg": config.target_mass_kg}
+        mass = config.target_mass_kg
+        mass = float(obj.mass_kg) if mass == "object" else float(mass)
+        return {"num_samples": config.num_robust_samples, "mass_kg": mass}
     from suctionkit.contact.model import ContactModel
 
     model = ContactModel.from_dict(config.contact_model)
@@ -484,6 +555,46 @@ def compute_image_grasps(obj, image, T_world_object, T_camera_object, config: Da
     return seen, result.quality.astype(np.float32), result.nominal_sealed & result.valid
 
 
+def compute_image_fields(image, seen, centroids, config: DatasetConfig) -> dict[str, np.ndarray]:
+    """The image-side fields of one image's datapoints: thumbnails, pose rows and the distance
+    to the visible centroid.
+
+    Parameters
+    ----------
+    image : DepthImage
+    seen : SuctionGrasps
+        Camera frame, with ``pixels``.
+    centroids : (3,) or (M, 3) float64
+        The visible centroid (one object), or each grasp's object's (a heap).
+    config : DatasetConfig
+    """
+    from suctionkit.thumbnail import compute_image_axes, compute_thumbnails
+
+    intrinsics = image.intrinsics
+    thumbs = compute_thumbnails(
+        image, seen, crop_px=config.crop_px, out_px=config.out_px, intrinsics=intrinsics
+    )
+    axes = compute_image_axes(seen, intrinsics.fx, intrinsics.fy)
+    approach_angle = np.arccos(np.clip(seen.approaches[:, 2], -1.0, 1.0))
+    poses = np.stack(
+        [
+            seen.pixels[:, 1],
+            seen.pixels[:, 0],
+            seen.points[:, 2],
+            np.arctan2(axes[:, 1], axes[:, 0]),
+            approach_angle,
+            axes[:, 0],
+            axes[:, 1],
+        ],
+        axis=1,
+    )
+    return {
+        "depth_ims_tf_table": thumbs[..., None],
+        "hand_poses": poses.astype(np.float32),
+        "centroid_distance_m": np.linalg.norm(seen.points - centroids, axis=1),
+    }
+
+
 @lru_cache(maxsize=1)
 def _primesense():
     """One intrinsics object per process, so its pixel rays are computed once."""
@@ -512,7 +623,6 @@ def compute_task(obj, task: Task, config: DatasetConfig) -> tuple[dict[str, np.n
     from suctionkit.geometry import invert_transform
     from suctionkit.render import render_depth
     from suctionkit.scene import create_scene, sample_object_pose
-    from suctionkit.thumbnail import compute_image_axes, compute_thumbnails
 
     if task.pose_index >= len(obj.stable_poses):
         return _empty_arrays(config), {"status": "no_pose", "stable_poses": len(obj.stable_poses)}
@@ -552,36 +662,16 @@ def compute_task(obj, task: Task, config: DatasetConfig) -> tuple[dict[str, np.n
             rwr_sealed.append(rwr_k[sealed_k])
         if len(keep) == 0:
             continue
-        thumbs = compute_thumbnails(
-            image, seen, crop_px=config.crop_px, out_px=config.out_px, intrinsics=intrinsics
-        )
-        axes = compute_image_axes(seen, intrinsics.fx, intrinsics.fy)
-        centroid = compute_visible_centroid(image)
-        approach_angle = np.arccos(np.clip(seen.approaches[:, 2], -1.0, 1.0))
-        poses = np.stack(
-            [
-                seen.pixels[:, 1],
-                seen.pixels[:, 0],
-                seen.points[:, 2],
-                np.arctan2(axes[:, 1], axes[:, 0]),
-                approach_angle,
-                axes[:, 0],
-                axes[:, 1],
-            ],
-            axis=1,
-        )
         n = len(keep)
         parts.append(
             {
-                "depth_ims_tf_table": thumbs[..., None],
-                "hand_poses": poses.astype(np.float32),
+                **compute_image_fields(image, seen, compute_visible_centroid(image), config),
                 "robust_suction_wrench_resistance": rwr_k,
                 "seal": sealed_k.astype(np.uint8),
                 "obj_labels": np.full(n, task.object_index, np.int32),
                 "pose_labels": np.full(n, task.index, np.int32),
                 "image_labels": np.full(n, task.index * config.images_per_pose + k, np.int32),
                 "grasp_labels": keep.astype(np.int32),
-                "centroid_distance_m": np.linalg.norm(seen.points - centroid, axis=1),
             }
         )
     if parts:
@@ -608,7 +698,15 @@ def compute_task(obj, task: Task, config: DatasetConfig) -> tuple[dict[str, np.n
 # --------------------------------------------------------------------------------------------
 
 
-@lru_cache(maxsize=4)
+def task_specs(specs, task):
+    """What :func:`run_task` takes for ``task``: its object's spec, or a heap's member specs."""
+    members = getattr(task, "members", None)
+    if members is not None:
+        return tuple(specs[i] for i in members)
+    return specs[task.object_index]
+
+
+@lru_cache(maxsize=16)
 def _load_cached(spec):
     return spec.load()
 
@@ -617,19 +715,29 @@ def run_task(spec, task: Task, config_dict: dict, out_dir: str) -> dict:
     """Compute one task and write its shard atomically; returns its manifest entry.
 
     Runs in a worker (process pool or Ray). A mesh that cannot be loaded gives a ``skipped``
-    entry naming the reason, not an exception.
+    entry naming the reason, not an exception. A heap task (``scene="heap"``) takes the specs
+    of its members (:func:`task_specs`).
     """
     config = DatasetConfig.from_dict(_config_from_json(config_dict))
     start, cpu_start = time.perf_counter(), time.process_time()
-    try:
-        obj = _load_cached(spec)
-    except MeshError as exc:
-        return {**_entry(task), "status": "skipped", "reason": str(exc), "count": 0}
-    arrays, stats = compute_task(obj, task, config)
+    if config.scene == "heap":
+        from suctionkit.dataset.heap import run_heap_task
+
+        entry, arrays = run_heap_task(spec, task, config, out_dir)
+        if arrays is None:
+            return entry
+        stats = {}
+    else:
+        try:
+            obj = _load_cached(spec)
+        except MeshError as exc:
+            return {**_entry(task), "status": "skipped", "reason": str(exc), "count": 0}
+        arrays, stats = compute_task(obj, task, config)
+        entry = _entry(task)
     shard = Path(out_dir) / SHARDS_DIR / task.shard_name
     save_npz(shard, arrays)
     return {
-        **_entry(task),
+        **entry,
         **stats,
         "count": int(len(arrays["obj_labels"])),
         "shard": f"{SHARDS_DIR}/{task.shard_name}",
@@ -663,13 +771,14 @@ def _config_from_json(data: dict) -> dict:
 def _run_local(specs, tasks, config_dict, out_dir, workers, on_result):
     if workers <= 1:
         for task in tasks:
-            on_result(run_task(specs[task.object_index], task, config_dict, out_dir))
+            on_result(run_task(task_specs(specs, task), task, config_dict, out_dir))
         return
     import multiprocessing as mp
 
     ctx = mp.get_context("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
-    args = [(specs[t.object_index], t, config_dict, out_dir) for t in tasks]
-    chunk = max(1, int(config_dict.get("stable_poses", 1)))
+    args = [(task_specs(specs, t), t, config_dict, out_dir) for t in tasks]
+    heap = config_dict.get("scene") == "heap"
+    chunk = 1 if heap else max(1, int(config_dict.get("stable_poses", 1)))
     with ctx.Pool(workers, initializer=_init_worker) as pool:
         for entry in pool.imap_unordered(_run_task_star, args, chunksize=chunk):
             on_result(entry)
@@ -711,7 +820,7 @@ def _run_ray(specs, tasks, config_dict, out_dir, workers, address, on_result):
         started = True
     try:
         remote = ray.remote(num_cpus=1)(run_task)
-        refs = [remote.remote(specs[t.object_index], t, config_dict, out_dir) for t in tasks]
+        refs = [remote.remote(task_specs(specs, t), t, config_dict, out_dir) for t in tasks]
         while refs:
             done, refs = ray.wait(refs, num_returns=1)
             for ref in done:
@@ -861,12 +970,23 @@ def generate_dataset(
     specs = list(specs)
     names = [s.name for s in specs]
     if len(set(names)) != len(names):
-        raise ConfigError("object names must be unique; duplicates: "
-                          f"{sorted({n for n in names if names.count(n) > 1})}")
+        raise ConfigError(
+            "object names must be unique; duplicates: "
+            f"{sorted({n for n in names if names.count(n) > 1})}"
+        )
     if not specs:
         raise DatasetError("no objects to generate a dataset from")
     out_dir = Path(out_dir)
     fingerprint = _fingerprint(config, specs)
+    if config.scene == "heap":
+        from suctionkit.dataset.heap import choose_val_objects, plan_heap_tasks
+
+        # Heaps are drawn from one role's objects, so the validation objects fix the plan.
+        val_objects = choose_val_objects(names, val_objects, config.seed)
+        fingerprint["val_objects"] = sorted(val_objects)
+        tasks = plan_heap_tasks(names, val_objects, config)
+    else:
+        tasks = plan_tasks(names, config.stable_poses)
     start = time.perf_counter()
     config_path = out_dir / CONFIG_NAME
     if resume and config_path.exists() and json.loads(config_path.read_text()).get("complete"):
@@ -874,14 +994,12 @@ def generate_dataset(
         data = json.loads(config_path.read_text())
         log.info("%s is already complete", out_dir)
         return GenerationSummary(
-            out_dir, data["num_datapoints"], data["positive_fraction"], 0.0, 0,
-            len(plan_tasks(names, config.stable_poses)),
+            out_dir, data["num_datapoints"], data["positive_fraction"], 0.0, 0, len(tasks),
             data.get("skipped_objects", {}),
-        )
+        )  # fmt: skip
     _prepare(out_dir, fingerprint, resume)
     manifest_path = out_dir / MANIFEST_NAME
     done = {k: e for k, e in read_manifest(manifest_path).items() if _shard_ok(out_dir, e)}
-    tasks = plan_tasks(names, config.stable_poses)
     todo = [t for t in tasks if t.index not in done]
     total = len(tasks)
     if progress:
@@ -902,8 +1020,17 @@ def generate_dataset(
         else:
             _run_ray(specs, todo, config_dict, str(out_dir), workers, address, on_result)
 
-    summary = pack_dataset(out_dir, specs, tasks, done, config, fingerprint, val_objects,
-                           card_extra, time.perf_counter() - start)
+    summary = pack_dataset(
+        out_dir,
+        specs,
+        tasks,
+        done,
+        config,
+        fingerprint,
+        val_objects,
+        card_extra,
+        time.perf_counter() - start,
+    )
     if not keep_shards:
         shutil.rmtree(out_dir / SHARDS_DIR, ignore_errors=True)
     summary.tasks_run = len(todo)
@@ -911,8 +1038,9 @@ def generate_dataset(
     return summary
 
 
-def pack_dataset(out_dir, specs, tasks, done, config, fingerprint, val_objects, card_extra,
-                 seconds) -> GenerationSummary:
+def pack_dataset(
+    out_dir, specs, tasks, done, config, fingerprint, val_objects, card_extra, seconds
+) -> GenerationSummary:
     """Pack finished shards, in task order, into the tensor layout with splits and a card."""
     out_dir = Path(out_dir)
     (out_dir / TENSORS_DIR).mkdir(exist_ok=True)
@@ -940,6 +1068,7 @@ def pack_dataset(out_dir, specs, tasks, done, config, fingerprint, val_objects, 
     skipped: dict[str, str] = {}
     for task in tasks:
         entry = done[task.index]
+        skipped.update(entry.get("skipped_members", {}))
         if entry.get("status") == "skipped":
             skipped[task.name] = entry.get("reason", "")
             continue
@@ -962,13 +1091,14 @@ def pack_dataset(out_dir, specs, tasks, done, config, fingerprint, val_objects, 
     rwr = _concatenate(rwr_all, np.float32)
     seal = _concatenate(seal_all, np.uint8).astype(bool)
     n = len(rwr)
-    splits = compute_splits(image_labels, obj_labels, [s.name for s in specs], val_objects,
-                            config.seed)
+    splits = compute_splits(
+        image_labels, obj_labels, [s.name for s in specs], val_objects, config.seed
+    )
     for name, (train, val) in splits.items():
         save_split(out_dir, name, train, val)
     stats = compute_label_stats(rwr, seal, config.label_threshold)
     example = _empty_arrays(config)
-    objects = _object_table(specs, tasks, done, obj_labels, val_objects, splits)
+    objects = _object_table(specs, tasks, done, obj_labels, val_objects, splits, skipped)
     data = {
         "generation": fingerprint,
         "complete": True,
@@ -985,6 +1115,8 @@ def pack_dataset(out_dir, specs, tasks, done, config, fingerprint, val_objects, 
         "software": describe_software(),
         **({"card": card_extra} if card_extra else {}),
     }
+    if config.scene == "heap":
+        data["heap_stats"] = compute_heap_stats([done[t.index] for t in tasks])
     save_json(out_dir / "objects.json", {"objects": objects})
     save_json(out_dir / CONFIG_NAME, data)
     write_card(out_dir, data, objects)
@@ -1004,10 +1136,19 @@ def describe_software() -> dict:
     info = {"suctionkit": suctionkit.__version__}
     root = Path(suctionkit.__file__).resolve().parents[1]
     try:
-        commit = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
-                                text=True, timeout=5, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "suctionkit"],
-                               capture_output=True, text=True, timeout=5).stdout.strip()
+        commit = subprocess.run(
+            ["git", "-C", str(root), "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+            check=True,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain", "suctionkit"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+        ).stdout.strip()
         info |= {"git_commit": commit, "git_dirty": bool(dirty)}
     except (OSError, subprocess.SubprocessError):
         pass
@@ -1045,8 +1186,9 @@ def compute_label_stats(rwr: np.ndarray, seal: np.ndarray, threshold: float) -> 
     return {
         "positive_fraction": float(np.sum(seal & (rwr > threshold)) / n),
         "seal_fraction": float(seal.sum() / n),
-        "positive_fraction_at": {f"{t:.1f}": float(np.sum(seal & (rwr > t)) / n)
-                                 for t in thresholds},
+        "positive_fraction_at": {
+            f"{t:.1f}": float(np.sum(seal & (rwr > t)) / n) for t in thresholds
+        },
         "rwr_histogram_sealed": {
             "edges": np.linspace(0, 1, 11).round(2).tolist(),
             "counts": np.histogram(rwr[seal], bins=10, range=(0.0, 1.0))[0].tolist(),
@@ -1054,17 +1196,45 @@ def compute_label_stats(rwr: np.ndarray, seal: np.ndarray, threshold: float) -> 
     }
 
 
-def _object_table(specs, tasks, done, obj_labels, val_objects, splits) -> list[dict]:
-    counts = np.bincount(obj_labels, minlength=len(specs)) if len(obj_labels) else np.zeros(
-        len(specs), np.int64)
+def compute_heap_stats(entries) -> dict:
+    """A heap run's totals: heaps, objects, grasps and why grasps were labelled 0."""
+    ok = [e for e in entries if e.get("status") == "ok"]
+    keys = ("grasps", "touched", "straddle", "collision", "sealed", "objects", "objects_in_bin")
+    totals = {k: int(sum(e.get(k, 0) for e in ok)) for k in keys}
+    grasps = max(totals["grasps"], 1)
+    return {
+        "heaps": len(ok),
+        "heaps_by_role": {r: sum(e.get("role") == r for e in ok) for r in ("train", "val")},
+        **totals,
+        "touched_fraction": totals["touched"] / grasps,
+        "straddle_fraction": totals["straddle"] / grasps,
+        "collision_fraction": totals["collision"] / grasps,
+    }
+
+
+def _object_table(specs, tasks, done, obj_labels, val_objects, splits, skipped=None) -> list[dict]:
+    counts = (
+        np.bincount(obj_labels, minlength=len(specs))
+        if len(obj_labels)
+        else np.zeros(len(specs), np.int64)
+    )
     val_names = set(val_objects or [])
     if val_objects is None:
         val_ids = set(np.unique(obj_labels[splits["object_wise"][1]]).tolist())
         val_names = {specs[i].name for i in val_ids}
+    heap = bool(tasks) and hasattr(tasks[0], "members")
+    by_object: dict[int, list[dict]] = {}
+    for t in tasks:
+        for i in t.members if heap else (t.object_index,):
+            by_object.setdefault(i, []).append(done[t.index])
     table = []
     for i, spec in enumerate(specs):
-        entries = [done[t.index] for t in tasks if t.object_index == i]
-        skipped = [e for e in entries if e.get("status") == "skipped"]
+        entries = by_object.get(i, [])
+        if heap:
+            reason = (skipped or {}).get(spec.name)
+        else:
+            failed = [e for e in entries if e.get("status") == "skipped"]
+            reason = failed[0].get("reason", "") if failed else None
         table.append(
             {
                 "label": i,
@@ -1072,12 +1242,28 @@ def _object_table(specs, tasks, done, obj_labels, val_objects, splits) -> list[d
                 "class": getattr(spec, "object_class", ""),
                 "source": str(getattr(spec, "path", "")),
                 "datapoints": int(counts[i]),
-                "poses": sum(e.get("status") == "ok" for e in entries),
+                ("heaps" if heap else "poses"): sum(e.get("status") == "ok" for e in entries),
                 "split": "val" if spec.name in val_names else "train",
-                **({"skipped": skipped[0].get("reason", "")} if skipped else {}),
+                **({"skipped": reason} if reason is not None else {}),
             }
         )
     return table
+
+
+def _heap_card_rows(cfg: dict, stats: dict | None) -> list[str]:
+    if cfg.get("scene", "single") != "heap" or stats is None:
+        return []
+    low = cfg["min_objects_per_heap"] or cfg["objects_per_heap"]
+    g = max(stats["grasps"], 1)
+    return [
+        f"| scene | heaps of {low}-{cfg['objects_per_heap']} objects settled in a bin: "
+        f"{stats['heaps']} heaps ({stats['heaps_by_role']['train']} of training objects, "
+        f"{stats['heaps_by_role']['val']} of validation objects), {cfg['images_per_heap']} "
+        "images each |",
+        f"| grasps labelled 0 by the heap | lip on a neighbour or wall "
+        f"{stats['straddle'] / g:.3f}, cup or shaft collides {stats['collision'] / g:.3f}, "
+        f"approach meets no object {1 - stats['touched'] / g:.3f} |",
+    ]
 
 
 def write_card(out_dir: Path, data: dict, objects: list[dict]) -> None:
@@ -1108,6 +1294,7 @@ def write_card(out_dir: Path, data: dict, objects: list[dict]) -> None:
         f"({', '.join(f'{k} {v}' for k, v in sorted(classes.items()))}) |",
         f"| objects skipped | {len(data['skipped_objects'])} |",
         f"| grasps | {GRASP_SOURCE_NOTES[cfg.get('grasp_source', 'mesh')]} |",
+        *_heap_card_rows(cfg, data.get("heap_stats")),
         f"| files | {len(data['file_sizes'])} of up to {data['datapoints_per_file']} datapoints |",
         f"| seal fraction | {stats['seal_fraction']:.3f} |",
         f"| positive fraction (seal and RWR > {data['label_threshold']}) | "
@@ -1119,7 +1306,8 @@ def write_card(out_dir: Path, data: dict, objects: list[dict]) -> None:
         "",
         "| threshold | " + " | ".join(stats["positive_fraction_at"]) + " |",
         "|---|" + "---|" * len(stats["positive_fraction_at"]),
-        "| positive | " + " | ".join(f"{v:.3f}" for v in stats["positive_fraction_at"].values())
+        "| positive | "
+        + " | ".join(f"{v:.3f}" for v in stats["positive_fraction_at"].values())
         + " |",
         "",
         "RWR histogram of sealed datapoints (bins of 0.1 from 0 to 1): "
@@ -1133,13 +1321,14 @@ def write_card(out_dir: Path, data: dict, objects: list[dict]) -> None:
         lines.append(f"- `{name}`: {spec['dtype']}, per datapoint {tuple(shape) or 'scalar'}")
     lines += [
         "",
-        "`hand_poses` columns: " + ", ".join(
-            f"{i} `{c}`" for i, c in enumerate(data["hand_pose_columns"])
-        ) + ". gqcnn's suction pose input is columns 2 and 4.",
+        "`hand_poses` columns: "
+        + ", ".join(f"{i} `{c}`" for i, c in enumerate(data["hand_pose_columns"]))
+        + ". gqcnn's suction pose input is columns 2 and 4.",
         "",
         "Splits: `splits/image_wise` (a random 20 % of the images is validation) and",
         "`splits/object_wise` (validation objects: "
-        + (card.get("val_objects_rule") or "a random 20 % of the objects") + ").",
+        + (card.get("val_objects_rule") or "a random 20 % of the objects")
+        + ").",
         "",
         "## Configuration",
         "",
@@ -1155,8 +1344,10 @@ def write_card(out_dir: Path, data: dict, objects: list[dict]) -> None:
     for o in objects[:2000]:
         if "skipped" in o:
             continue
-        lines.append(f"| {o['label']} | {o['name']} | {o['class']} | {o['split']} | "
-                     f"{o['datapoints']} | {o['source']} |")
+        lines.append(
+            f"| {o['label']} | {o['name']} | {o['class']} | {o['split']} | "
+            f"{o['datapoints']} | {o['source']} |"
+        )
     files = card.get("skipped_files", [])
     if data["skipped_objects"] or files:
         lines += ["", "## Skipped objects", ""]

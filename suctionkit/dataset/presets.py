@@ -18,6 +18,14 @@ validation objects, so a model's object-wise figure is measured on objects it ne
     normals and positions that a planner never sees at test time; see ``docs/dataset.md``.
     Its images carry the sensor's noise, so training adds none (``suctionkit train --noise
     auto``); ``dexnet3``'s are noise-free and training adds the same sensor's noise online.
+``dexnet4-heap``
+    Bin picking (Dex-Net 4.0-style heaps): the objects of ``dexnet3`` settled in the bin
+    protocol's bin, 1-6 per heap (``scene="heap"``), 300 heaps (each drawn from training
+    objects only, or from validation objects only for the object-wise split) with 10 images
+    each from the bin camera and the evaluation's sensor noise, 50 grasps per image drawn as
+    the image planners draw them over the heap, each labelled on the object it touches with
+    that object's own mass (``target_mass_kg="object"``), 0 where the cup would land on or
+    hit a neighbour or the bin (:mod:`suctionkit.dataset.heap`).
 ``dexnet3-adv``
     Adversarial-like generated objects only (the paper's ablation that trains on adversarial
     objects): 160 training objects (seed 3) and 40 validation objects (seed 4), 150 grasps, 3
@@ -92,7 +100,7 @@ DEXNET3_SOURCES = (
     ObjectSource("generated", "val", seed=2, count=75),
     ObjectSource("random_urdfs", "val", start=800, stop=900),
 )
-"""The objects of ``dexnet3`` and ``dexnet3-image``."""
+"""The objects of ``dexnet3``, ``dexnet3-image`` and ``dexnet4-heap``."""
 
 PRESETS = {
     "dexnet3": Preset(
@@ -110,6 +118,24 @@ PRESETS = {
             grasp_source="image",
             grasps_per_image=50,
             noise="carmine",
+            seed=0,
+        ),
+        DEXNET3_SOURCES,
+    ),
+    "dexnet4-heap": Preset(
+        "dexnet4-heap",
+        "heaps of 1-6 dexnet3 objects settled in a bin, each image's grasps labelled on the "
+        "object they touch",
+        DatasetConfig(
+            scene="heap",
+            heaps=300,
+            objects_per_heap=6,
+            min_objects_per_heap=1,
+            images_per_heap=10,
+            grasp_source="image",
+            grasps_per_image=50,
+            noise="carmine",
+            target_mass_kg="object",
             seed=0,
         ),
         DEXNET3_SOURCES,
@@ -153,8 +179,7 @@ def build_preset_objects(preset: Preset, folder: str | Path, repair: str | None 
             out = folder / f"{source.role}_s{source.seed}"
             if not (out / MANIFEST_NAME).exists():
                 log.info("generating %d objects (seed %d) in %s", source.count, source.seed, out)
-                generate_objects(out, seed=source.seed, count=source.count,
-                                 classes=source.classes)
+                generate_objects(out, seed=source.seed, count=source.count, classes=source.classes)
             group = list(load_object_folder(out, repair=repair))
         elif source.kind == "random_urdfs":
             names = [f"random_{i:03d}" for i in range(source.start, source.stop)]
