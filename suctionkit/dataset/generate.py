@@ -907,6 +907,8 @@ def _prepare(out_dir: Path, fingerprint: dict, resume: bool) -> None:
             )
             if existing["objects"] != fingerprint["objects"]:
                 diff.append("objects")
+            if existing.get("val_objects") != fingerprint.get("val_objects"):
+                diff.append("val_objects")
             raise DatasetError(
                 f"{out_dir} was made with another configuration (differs in {diff}); "
                 "--resume only continues the same run. Choose another --out folder"

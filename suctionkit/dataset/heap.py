@@ -3,9 +3,9 @@
 With ``DatasetConfig(scene="heap")`` a task is one heap instead of one (object, stable pose):
 
 1. the heap's objects: between ``min_objects_per_heap`` and ``objects_per_heap`` drawn without
-   replacement from the training objects, or (validation heaps, their share of the heaps) from
-   the validation objects only, so that the object-wise split holds no training object even as
-   a neighbour;
+   replacement from the training objects, or (validation heaps, their share of the heaps,
+   spread among the others) from the validation objects only, so that the object-wise split
+   holds no training object even as a neighbour;
 2. dropped into the bin and settled in pybullet (:func:`suctionkit.heap.settle_heap`);
 3. ``images_per_heap`` images: a camera drawn over the bin (``BinConfig.camera_radius_m``, the
    paper's polar angles), rendered with the walls, and the dataset's sensor noise;
@@ -116,10 +116,12 @@ def choose_val_objects(names, val_names, seed: int) -> list[str]:
 
 
 def plan_heap_tasks(names, val_names, config) -> list[HeapTask]:
-    """The heaps of a run: training heaps first, then the validation objects' share of them.
+    """The heaps of a run: heap ``h`` draws from the validation objects when it is one of the
+    validation objects' share of the heaps (spread evenly: ``floor((h + 1) r) > floor(h r)``
+    for ``r`` the validation objects' fraction), else from the training objects.
 
-    Each heap's size and members come from its own seed sequence ``(seed, heap name)``, so the
-    plan does not depend on workers or on which heaps are already done.
+    Each heap's role, size and members depend only on its index and its own seed sequence
+    ``(seed, heap name)``, not on the number of heaps, the workers or which heaps are done.
     """
     from suctionkit.dataset.generate import task_rng
 
@@ -128,18 +130,14 @@ def plan_heap_tasks(names, val_names, config) -> list[HeapTask]:
         "train": [i for i, n in enumerate(names) if n not in val],
         "val": [i for i, n in enumerate(names) if n in val],
     }
-    if not pools["train"] and not pools["val"]:
+    if not names:
         raise ConfigError("a heap dataset needs objects")
-    n_val = int(round(config.heaps * len(pools["val"]) / len(names)))
-    if pools["val"] and config.heaps > 1:
-        n_val = min(max(n_val, 1), config.heaps - 1)
-    if not pools["train"]:
-        n_val = config.heaps
+    r = len(pools["val"]) / len(names)
     high = config.objects_per_heap
     low = config.min_objects_per_heap or high
     tasks = []
     for h in range(config.heaps):
-        role = "val" if h >= config.heaps - n_val else "train"
+        role = "val" if np.floor((h + 1) * r) > np.floor(h * r) else "train"
         pool = pools[role]
         rng = task_rng(config.seed, HeapTask(h, (), role).name, STREAM_HEAP_OBJECTS)
         k = min(int(rng.integers(low, high + 1)), len(pool))
@@ -316,7 +314,11 @@ def compute_heap_labels(scene, grasps_world, config, rng, camera_origin=None, to
     touched = np.where((id_centre >= 0) & (id_centre < num_objects), id_centre, -1)
     hit = np.isfinite(t)
     straddle = (touched >= 0) & np.any(hit & (ids != touched[:, None]), axis=1)
-    lip_depth = np.where(hit.any(axis=1), np.where(hit, t, np.inf).min(axis=1), tool.standoff_m)
+    # The lip's first contact with an object (walls are in the swept-volume check, as in the
+    # judge, whose lip rays see objects only).
+    on_object = hit & (ids < num_objects)
+    first = np.where(on_object, t, np.inf).min(axis=1)
+    lip_depth = np.where(np.isfinite(first), first, tool.standoff_m)
     collision = compute_tool_collisions(scene, origins, v, frames, lip_depth, tool)
 
     object_index = touched.copy()
