@@ -685,3 +685,48 @@ def _positive_rank_correlation(model_path, root):
     poses = torch.from_numpy(batch["hand_poses"][sealed][:, [2, 4]])
     q = model.predict(images, poses).numpy()
     return spearmanr(q, batch["robust_suction_wrench_resistance"][sealed]).statistic
+
+
+def test_init_weights_fine_tunes_from_a_checkpoint(tiny_dataset, tmp_path, capsys):
+    from suctionkit.cli import main
+    from suctionkit.learn.checkpoint import _sha256
+
+    base = TrainConfig(epochs=1, seed=4, num_threads=1)
+    train(tiny_dataset, tmp_path / "start", base)
+    start, _ = load_model(tmp_path / "start" / "model")
+    config = base.replace(init_weights=str(tmp_path / "start" / "model"))
+    tuned = train(tiny_dataset, tmp_path / "tuned", config)
+    tuned_model, _ = load_model(tmp_path / "tuned" / "model")
+    record = tuned["training"]["init_weights"]
+    assert record["sha256"] == _sha256(tmp_path / "start" / "model.safetensors")
+
+    def distance(a, b):
+        return sum(
+            float((a.state_dict()[k] - b.state_dict()[k]).abs().sum())
+            for k in a.state_dict()
+            if k.endswith("weight")
+        )
+
+    # One epoch from the checkpoint moves its weights, but far less than a random start is
+    # from them.
+    assert 0 < distance(tuned_model, start) < 0.5 * distance(GQCNN(start.spec), start)
+    # A mismatched architecture and a missing checkpoint are refused, naming the input.
+    with pytest.raises(ConfigError, match="gqcnn-cpu-of"):
+        train(
+            tiny_dataset,
+            tmp_path / "x",
+            TrainConfig(
+                architecture="gqcnn-3.0", epochs=1, init_weights=str(tmp_path / "start" / "model")
+            ),
+        )
+    with pytest.raises(ConfigError, match="nope"):
+        train(tiny_dataset, tmp_path / "y", base.replace(init_weights=str(tmp_path / "nope")))
+    # The CLI takes the checkpoint's architecture and records the option.
+    argv = ["train", "--dataset", str(tiny_dataset), "--out", str(tmp_path / "cli"), "--epochs",
+            "1", "--threads", "1", "--no-progress", "--init-weights",
+            str(tmp_path / "start" / "model")]  # fmt: skip
+    assert main(argv) == 0
+    _, card = load_model(tmp_path / "cli" / "model")
+    assert "--init-weights" in card["training"]["command"]
+    assert card["architecture"] == start.spec.name
+    capsys.readouterr()

@@ -76,6 +76,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="allow online noise on a dataset that already has noise (noise twice)",
     )
+    parser.add_argument(
+        "--init-weights",
+        metavar="MODEL",
+        help="fine-tune: start from this checkpoint (a path, or a shipped model such as "
+        "gqcnn-dn3) instead of random weights; --architecture defaults to its architecture",
+    )
     parser.add_argument("--no-symmetry", action="store_true", help="no online flips")
     parser.add_argument("--no-resume", action="store_true", help="refuse to reuse --out's state")
     parser.add_argument("--export", type=Path, help="also save the checkpoint as PATH.*")
@@ -103,8 +109,19 @@ def run(args: argparse.Namespace) -> int:
         "max_train_datapoints": args.max_train,
         "max_val_datapoints": args.max_val,
         "noise": args.noise,
+        "init_weights": args.init_weights,
     }
     settings = {k: v for k, v in settings.items() if v is not None}
+    if args.init_weights is not None and args.architecture is None:
+        from suctionkit.learn.checkpoint import checkpoint_paths, load_card
+        from suctionkit.learn.training import resolve_init_weights
+
+        try:
+            stem = resolve_init_weights(args.init_weights)
+            settings["architecture"] = load_card(checkpoint_paths(stem)[1])["architecture"]
+        except ConfigError as exc:
+            print(f"suctionkit train: {exc}", file=sys.stderr)
+            return 2
     if args.no_noise:
         if args.noise not in (None, "none"):
             print("suctionkit train: --no-noise contradicts --noise " + args.noise, file=sys.stderr)
@@ -162,6 +179,7 @@ def _command_line(args: argparse.Namespace) -> str:
         "max_train",
         "max_val",
         "noise",
+        "init_weights",
         "export",
     ):
         value = getattr(args, name, None)

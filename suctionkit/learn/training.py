@@ -124,6 +124,11 @@ class TrainConfig(ConfigMixin):
     seed: int = 0
     num_threads: int | None = None
     """Torch threads; None uses the CPUs this process may run on."""
+    init_weights: str | None = None
+    """Start from this checkpoint's weights (a path, or the name of a shipped model such as
+    ``"gqcnn-dn3"``) instead of a random initialisation: fine-tuning. Its architecture must be
+    ``architecture``; the normalisation is recomputed from the training data as for a fresh
+    run. Recorded in the model card with the checkpoint's SHA-256."""
 
     def __post_init__(self) -> None:
         get_architecture(self.architecture)
@@ -450,16 +455,20 @@ def _plot(out: Path, history: list[dict], results: dict[str, EvalResult]) -> Non
     epochs = [h["epoch"] for h in history]
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     colour = {"train": "C0", "image_wise": "C1", "object_wise": "C2"}  # the same in both panels
-    axes[0].plot(epochs, [h["train_loss"] for h in history], "o--", color=colour["train"],
-                 label="train")
+    axes[0].plot(
+        epochs, [h["train_loss"] for h in history], "o--", color=colour["train"], label="train"
+    )
     for name in results:
         c = colour.get(name)
-        axes[0].plot(epochs, [h[f"{name}_val_loss"] for h in history], "o-", color=c,
-                     label=f"val {name}")
-        axes[1].plot(epochs, [h[f"{name}_val_accuracy"] for h in history], "o-", color=c,
-                     label=f"val {name}")
-    axes[1].plot(epochs, [h["train_accuracy"] for h in history], "o--", color=colour["train"],
-                 label="train")
+        axes[0].plot(
+            epochs, [h[f"{name}_val_loss"] for h in history], "o-", color=c, label=f"val {name}"
+        )
+        axes[1].plot(
+            epochs, [h[f"{name}_val_accuracy"] for h in history], "o-", color=c, label=f"val {name}"
+        )
+    axes[1].plot(
+        epochs, [h["train_accuracy"] for h in history], "o--", color=colour["train"], label="train"
+    )
     axes[0].set(xlabel="epoch", ylabel="cross-entropy", title="loss")
     axes[1].set(xlabel="epoch", ylabel="accuracy", title="accuracy")
     for ax in axes:
@@ -557,6 +566,10 @@ def train(
     check_pose_fields(ds, spec)
     torch.manual_seed(config.seed)
     model = GQCNN(spec)
+    init = None
+    if config.init_weights is not None:
+        init = load_init_weights(model, config.init_weights)
+        log.info("fine-tuning from %s", init["path"])
     norm = compute_normalization(ds, train_idx, spec, config.symmetrize, config.seed)
     model.set_normalization(**norm)
     optimizer = torch.optim.SGD(
@@ -656,8 +669,8 @@ def train(
         }
         card = _make_card(
             model, ds, dataset, config, threshold, command, history, results, train_idx, val_sets,
-            noise_record,
-        )
+            noise_record, init,
+        )  # fmt: skip
         save_model(out / "model", model, card)
         _save_state(out, optimizer, epoch + 1, step, history, fingerprint)
         _write_metrics(out, history)
@@ -672,10 +685,43 @@ def _default_cup() -> dict:
     return {"source": "suctionkit.cup.SuctionCup() defaults", **SuctionCup().to_dict()}
 
 
+def resolve_init_weights(name_or_path: str) -> Path:
+    """The checkpoint stem of ``TrainConfig.init_weights``: a shipped model's name or a path."""
+    from suctionkit.learn import SHIPPED_MODELS, shipped_model_path
+    from suctionkit.learn.checkpoint import checkpoint_paths
+
+    if name_or_path in SHIPPED_MODELS:
+        return shipped_model_path(name_or_path)
+    weights, card = checkpoint_paths(name_or_path)
+    if not (weights.is_file() and card.is_file()):
+        raise ConfigError(
+            f"TrainConfig.init_weights={name_or_path!r}: neither a shipped model "
+            f"({', '.join(SHIPPED_MODELS)}) nor a checkpoint ({weights.name} with {card.name})"
+        )
+    return weights.with_suffix("")
+
+
+def load_init_weights(model: GQCNN, name_or_path: str) -> dict:
+    """Copy a checkpoint's weights into ``model`` (fine-tuning); returns the card's record of
+    them. The architectures must match."""
+    from suctionkit.learn.checkpoint import _sha256, checkpoint_paths
+
+    stem = resolve_init_weights(name_or_path)
+    source, _ = load_model(stem)
+    if source.spec.name != model.spec.name:
+        raise ConfigError(
+            f"TrainConfig.init_weights={name_or_path!r} is a {source.spec.name!r} network; "
+            f"this run trains {model.spec.name!r} (pass --architecture {source.spec.name})"
+        )
+    model.load_state_dict(source.state_dict())
+    weights, _ = checkpoint_paths(stem)
+    return {"name": str(name_or_path), "path": str(stem), "sha256": _sha256(weights)}
+
+
 def _make_card(
     model, ds, dataset, config, threshold, command, history, results, train_idx, val_sets,
-    noise_record=None,
-) -> dict:
+    noise_record=None, init=None,
+) -> dict:  # fmt: skip
     last = history[-1]
     cfg = ds.config
     metrics = {
@@ -712,6 +758,8 @@ def _make_card(
             "preset": dataset_setting(cfg, "preset"),
             # Where depth noise was applied: in the dataset's images, online, or (never) both.
             "noise": noise_record,
+            # Fine-tuning: the checkpoint the weights started from (None: random).
+            "init_weights": None if init is None else {k: init[k] for k in ("name", "sha256")},
             "dataset_num_datapoints": ds.num_datapoints,
             "train_datapoints": int(len(train_idx)),
             "val_datapoints": {k: int(len(v)) for k, v in val_sets.items()},
