@@ -14,16 +14,33 @@ from suctionkit.dataset import open_dataset
 def test_generate_info_show(tmp_path, capsys):
     write_tiny_objects(tmp_path / "objects", broken=True)
     out = tmp_path / "out"
-    args = ["dataset", "generate", "--objects", str(tmp_path / "objects"), "--out", str(out),
-            "--grasps-per-object", "80", "--stable-poses", "2", "--images-per-pose", "2",
-            "--seed", "1", "--workers", "1", "--no-progress"]
+    args = [
+        "dataset",
+        "generate",
+        "--objects",
+        str(tmp_path / "objects"),
+        "--out",
+        str(out),
+        "--grasps-per-object",
+        "80",
+        "--stable-poses",
+        "2",
+        "--images-per-pose",
+        "2",
+        "--seed",
+        "1",
+        "--workers",
+        "1",
+        "--no-progress",
+    ]
     assert main(args) == 0
     captured = capsys.readouterr()
     assert "datapoints from 3 objects" in captured.out and "positive fraction" in captured.out
     assert "broken.obj" in captured.err
     ds = open_dataset(out)
     labels = ds.load_field("seal").astype(bool) & (
-        ds.load_field("robust_suction_wrench_resistance") > 0.2)
+        ds.load_field("robust_suction_wrench_resistance") > 0.2
+    )
     assert labels.any() and not labels.all()
     card = (out / "README.md").read_text()
     assert "suctionkit dataset generate" in card and "broken.obj" in card
@@ -58,12 +75,64 @@ def test_info_names_a_folder_that_is_not_a_dataset(tmp_path, capsys):
 def test_generate_with_image_grasps(tmp_path, capsys):
     write_tiny_objects(tmp_path / "objects")
     out = tmp_path / "out"
-    args = ["dataset", "generate", "--objects", str(tmp_path / "objects"), "--out", str(out),
-            "--grasp-source", "image", "--grasps-per-image", "30", "--noise", "carmine",
-            "--stable-poses", "1", "--images-per-pose", "2", "--workers", "1", "--no-progress"]
+    args = [
+        "dataset",
+        "generate",
+        "--objects",
+        str(tmp_path / "objects"),
+        "--out",
+        str(out),
+        "--grasp-source",
+        "image",
+        "--grasps-per-image",
+        "30",
+        "--noise",
+        "carmine",
+        "--stable-poses",
+        "1",
+        "--images-per-pose",
+        "2",
+        "--workers",
+        "1",
+        "--no-progress",
+    ]
     assert main(args) == 0
     config = json.loads((out / "config.json").read_text())["generation"]["config"]
     assert (config["grasp_source"], config["grasps_per_image"], config["noise"]) == (
-        "image", 30, "carmine")
+        "image",
+        30,
+        "carmine",
+    )
     assert "each image's own" in (out / "README.md").read_text()
     assert np.bincount(open_dataset(out).load_field("image_labels")).max() <= 30
+
+
+def test_heap_options_are_checked_and_name_the_input(tmp_path, capsys):
+    import pytest
+
+    write_tiny_objects(tmp_path / "objects")
+    base = [
+        "dataset",
+        "generate",
+        "--objects",
+        str(tmp_path / "objects"),
+        "--out",
+        str(tmp_path / "out"),
+        "--scene",
+        "heap",
+        "--workers",
+        "1",
+        "--no-progress",
+    ]
+    with pytest.raises(SystemExit):
+        main(base + ["--target-mass", "heavy"])
+    assert "--target-mass 'heavy'" in capsys.readouterr().err
+    # --scene heap draws its grasps from the images; asking for mesh grasps is refused.
+    assert main(base + ["--grasp-source", "mesh"]) == 2
+    assert "grasp_source='image'" in capsys.readouterr().err
+    assert main(base + ["--objects-per-heap", "2", "--min-objects-per-heap", "3"]) == 2
+    assert "min_objects_per_heap=3" in capsys.readouterr().err
+    (tmp_path / "bin.json").write_text('{"inner_size": [0.3, 0.2]}')
+    assert main(base + ["--bin-config", str(tmp_path / "bin.json")]) == 2
+    assert "inner_size" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()  # nothing was started
