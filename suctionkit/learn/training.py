@@ -580,9 +580,7 @@ def train(
     fingerprint = {
         # Everything but the epoch count (a finished run can be extended) and the thread count
         # (a run can be resumed on another machine; its sums may then round differently).
-        "config": {
-            k: v for k, v in config.to_dict().items() if k not in ("epochs", "num_threads")
-        },
+        "config": {k: v for k, v in config.to_dict().items() if k not in ("epochs", "num_threads")},
         "dataset": str(Path(dataset).resolve()),
         "num_datapoints": ds.num_datapoints,
         "threshold": threshold,
