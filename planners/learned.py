@@ -13,6 +13,9 @@ fully convolutional form (Dex-Net 4.0 FC-GQ-CNN style).
     the last iteration's grasps, and the best of them is chosen, as in the authors' policy.
     Our GMM is fitted on the grasp pixel ``(u, v)``; the approach and depth follow from the
     image there.
+``gqcnn_heap`` / ``fc_gqcnn_heap``
+    ``gqcnn`` and ``fc_gqcnn`` with the heap model ``gqcnn-heap`` (trained on the
+    ``dexnet4-heap`` preset's bins).
 ``fc_gqcnn``
     One pass of the fully convolutional network per rotation bin scores every window of the
     object's crop at thumbnail resolution; each candidate (every ``grid_px``-th qualifying
@@ -442,6 +445,19 @@ class GQCNNCentroidPlanner(GQCNNPlanner):
     default_weights = "gqcnn-dn3-centroid"
 
 
+class GQCNNHeapPlanner(GQCNNPlanner):
+    """Learned: GQ-CNN trained on heaps in a bin, with the cross-entropy method.
+
+    The same policy and parameters as ``gqcnn`` (:class:`GQCNNPlanner`); ``weights=None`` is the
+    shipped ``gqcnn-heap`` model: the ``gqcnn-dn3`` network fine-tuned on the ``dexnet4-heap``
+    preset, whose grasps are drawn from images of settled heaps as this policy draws them and
+    labelled on the object they touch, 0 where the cup would land on or hit a neighbour or the
+    bin (:mod:`suctionkit.dataset.heap`).
+    """
+
+    default_weights = "gqcnn-heap"
+
+
 class GQCNNAdvPlanner(GQCNNPlanner):
     """Learned: GQ-CNN trained on adversarial objects only, with the cross-entropy method.
 
@@ -629,3 +645,14 @@ def _fully_convolutional(weights):
     mtime = w.stat().st_mtime if w.exists() else -1.0
     with _lock:
         return _fc_cached(str(Path(weights)), mtime)
+
+
+class FCGQCNNHeapPlanner(FCGQCNNPlanner):
+    """Learned: fully convolutional GQ-CNN with the heap model.
+
+    The same policy and parameters as ``fc_gqcnn`` (:class:`FCGQCNNPlanner`); ``weights=None``
+    is the shipped ``gqcnn-heap`` model (:class:`GQCNNHeapPlanner`), the same architecture as
+    ``gqcnn-dn3``.
+    """
+
+    default_weights = "gqcnn-heap"

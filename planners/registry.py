@@ -168,6 +168,20 @@ BUILTIN_SPECS = (
         False,
         "builtin",
     ),
+    PlannerSpec(
+        "gqcnn_heap",
+        "planners.learned:GQCNNHeapPlanner",
+        "learned: GQ-CNN fine-tuned on heaps in a bin (dexnet4-heap), cross-entropy method",
+        False,
+        "builtin",
+    ),
+    PlannerSpec(
+        "fc_gqcnn_heap",
+        "planners.learned:FCGQCNNHeapPlanner",
+        "learned: fully convolutional GQ-CNN with the heap model (dexnet4-heap)",
+        False,
+        "builtin",
+    ),
 )
 
 _registry: dict[str, PlannerSpec] = {s.name: s for s in BUILTIN_SPECS}

@@ -89,14 +89,24 @@ def test_centroid_distance_input_is_the_distance_to_the_visible_centroid(
     poses = np.concatenate([compute_pose_features(camera), distance[:, None]], axis=1)
     exact = GQCNNPlanner(weights=centroid_weights)
     thumbs = exact.thumbnails(obs, plan.candidates)
-    q = model.predict(torch.from_numpy(thumbs).unsqueeze(1),
-                      torch.from_numpy(poses.astype(np.float32))).double().numpy()
+    q = (
+        model.predict(
+            torch.from_numpy(thumbs).unsqueeze(1), torch.from_numpy(poses.astype(np.float32))
+        )
+        .double()
+        .numpy()
+    )
     tol = 1e-5 if cls is GQCNNPlanner else 0.2  # the dense form's windows are approximate
     assert np.allclose(q, plan.candidates.qualities, atol=tol)
     # The distance matters: a network fed another centroid scores differently.
     shifted = np.concatenate([compute_pose_features(camera), distance[:, None] + 0.05], axis=1)
-    q2 = model.predict(torch.from_numpy(thumbs).unsqueeze(1),
-                       torch.from_numpy(shifted.astype(np.float32))).double().numpy()
+    q2 = (
+        model.predict(
+            torch.from_numpy(thumbs).unsqueeze(1), torch.from_numpy(shifted.astype(np.float32))
+        )
+        .double()
+        .numpy()
+    )
     assert not np.allclose(q, q2, atol=1e-4)
 
 
@@ -221,7 +231,7 @@ def _bundled_names() -> set[str]:
 
 
 @pytest.mark.parametrize(
-    "name", ["gqcnn-dn3", "gqcnn-adv", "gqcnn-dn3-image", "gqcnn-dn3-centroid"]
+    "name", ["gqcnn-dn3", "gqcnn-adv", "gqcnn-dn3-image", "gqcnn-dn3-centroid", "gqcnn-heap"]
 )
 def test_shipped_models_load_and_their_cards_are_consistent(name):
     """Every shipped card: architecture, preset, metrics, label threshold; the retrained ones
@@ -238,12 +248,16 @@ def test_shipped_models_load_and_their_cards_are_consistent(name):
     )
     training = card["training"]
     assert training["command"].startswith("suctionkit train --dataset")
-    assert training["preset"] == {
-        "gqcnn-dn3": "dexnet3",
-        "gqcnn-adv": "dexnet3-adv",
-        "gqcnn-dn3-image": "dexnet3-image",
-        "gqcnn-dn3-centroid": "dexnet3-image",
-    }[name]
+    assert (
+        training["preset"]
+        == {
+            "gqcnn-dn3": "dexnet3",
+            "gqcnn-adv": "dexnet3-adv",
+            "gqcnn-dn3-image": "dexnet3-image",
+            "gqcnn-dn3-centroid": "dexnet3-image",
+            "gqcnn-heap": "dexnet4-heap",
+        }[name]
+    )
     assert training["dataset_card"].startswith("# Dex-Net 3.0 suction dataset")
     assert isinstance(training["seed"], int)
     for metric in ("val_accuracy", "val_ap"):
@@ -252,7 +266,7 @@ def test_shipped_models_load_and_their_cards_are_consistent(name):
         assert all(0.0 <= v <= 1.0 for v in values.values())
     # Retrained on the calibrated labels (issue 16) at the re-derived threshold 0.3
     # (docs/dataset.md); the others keep the authors' 0.2.
-    retrained = name in ("gqcnn-dn3", "gqcnn-dn3-centroid", "gqcnn-adv")
+    retrained = name in ("gqcnn-dn3", "gqcnn-dn3-centroid", "gqcnn-adv", "gqcnn-heap")
     assert card["label"]["threshold"] == (0.3 if retrained else 0.2)
     if retrained:
         noise = training["noise"]
@@ -263,7 +277,6 @@ def test_shipped_models_load_and_their_cards_are_consistent(name):
         assert objects and not families & _bundled_names()
     norm = card["normalization"]
     assert float(model.image_std) == pytest.approx(norm["image_std"])
-
 
 
 def test_cem_final_samples_stay_spread_over_distinct_pixels(random_weights, obs):

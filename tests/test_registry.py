@@ -29,6 +29,8 @@ BUILTINS = {
     "gqcnn_image",
     "gqcnn_centroid",
     "fc_gqcnn",
+    "gqcnn_heap",
+    "fc_gqcnn_heap",
 }
 
 

@@ -48,7 +48,13 @@ from suctionkit.learn.training import TrainConfig, evaluate, train  # noqa: E402
 
 MODELS_DIR = Path(__file__).resolve().parents[2] / "fixtures" / "models"
 """Where the shipped checkpoints live (``fixtures/models``)."""
-SHIPPED_MODELS = ("gqcnn-dn3", "gqcnn-adv", "gqcnn-dn3-image", "gqcnn-dn3-centroid")
+SHIPPED_MODELS = (
+    "gqcnn-dn3",
+    "gqcnn-adv",
+    "gqcnn-dn3-image",
+    "gqcnn-dn3-centroid",
+    "gqcnn-heap",
+)
 """``gqcnn-dn3``: trained on the ``dexnet3`` preset (training objects); ``gqcnn-adv``: on
 adversarial-like generated objects only (the paper's ablation); ``gqcnn-dn3-image``: on the
 ``dexnet3-image`` preset (the same objects, grasps drawn from the images as the policy draws
