@@ -89,14 +89,24 @@ def test_centroid_distance_input_is_the_distance_to_the_visible_centroid(
     poses = np.concatenate([compute_pose_features(camera), distance[:, None]], axis=1)
     exact = GQCNNPlanner(weights=centroid_weights)
     thumbs = exact.thumbnails(obs, plan.candidates)
-    q = model.predict(torch.from_numpy(thumbs).unsqueeze(1),
-                      torch.from_numpy(poses.astype(np.float32))).double().numpy()
+    q = (
+        model.predict(
+            torch.from_numpy(thumbs).unsqueeze(1), torch.from_numpy(poses.astype(np.float32))
+        )
+        .double()
+        .numpy()
+    )
     tol = 1e-5 if cls is GQCNNPlanner else 0.2  # the dense form's windows are approximate
     assert np.allclose(q, plan.candidates.qualities, atol=tol)
     # The distance matters: a network fed another centroid scores differently.
     shifted = np.concatenate([compute_pose_features(camera), distance[:, None] + 0.05], axis=1)
-    q2 = model.predict(torch.from_numpy(thumbs).unsqueeze(1),
-                       torch.from_numpy(shifted.astype(np.float32))).double().numpy()
+    q2 = (
+        model.predict(
+            torch.from_numpy(thumbs).unsqueeze(1), torch.from_numpy(shifted.astype(np.float32))
+        )
+        .double()
+        .numpy()
+    )
     assert not np.allclose(q, q2, atol=1e-4)
 
 
@@ -222,7 +232,14 @@ def _bundled_names() -> set[str]:
 
 @pytest.mark.parametrize(
     "name",
-    ["gqcnn-dn3", "gqcnn-adv", "gqcnn-dn3-image", "gqcnn-dn3-centroid", "gqcnn-dn3-centroid-soft"],
+    [
+        "gqcnn-dn3",
+        "gqcnn-adv",
+        "gqcnn-dn3-image",
+        "gqcnn-dn3-centroid",
+        "gqcnn-dn3-centroid-soft",
+        "gqcnn-heap",
+    ],
 )
 def test_shipped_models_load_and_their_cards_are_consistent(name):
     """Every shipped card: architecture, preset, metrics, label threshold; the retrained ones
@@ -245,6 +262,7 @@ def test_shipped_models_load_and_their_cards_are_consistent(name):
         "gqcnn-dn3-image": "dexnet3-image",
         "gqcnn-dn3-centroid": "dexnet3-image",
         "gqcnn-dn3-centroid-soft": "dexnet3-image",
+        "gqcnn-heap": "dexnet4-heap",
     }[name]
     assert training["dataset_card"].startswith("# Dex-Net 3.0 suction dataset")
     assert isinstance(training["seed"], int)
@@ -267,7 +285,6 @@ def test_shipped_models_load_and_their_cards_are_consistent(name):
     assert objects and not families & _bundled_names()
     norm = card["normalization"]
     assert float(model.image_std) == pytest.approx(norm["image_std"])
-
 
 
 def test_cem_final_samples_stay_spread_over_distinct_pixels(random_weights, obs):
