@@ -243,9 +243,9 @@ def compute_soft_targets(quality: np.ndarray, seal: np.ndarray | None) -> np.nda
 
 
 def soft_cross_entropy(logits: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
-    """Mean cross-entropy of the two-class softmax against a success probability per row."""
-    logp = F.log_softmax(logits, dim=1)
-    return -(targets * logp[:, 1] + (1 - targets) * logp[:, 0]).mean()
+    """Mean cross-entropy of the two-class softmax against a success probability per row
+    (torch's cross-entropy with class-probability targets)."""
+    return F.cross_entropy(logits, torch.stack([1 - targets, targets], dim=1))
 
 
 def _extra_pose_fields(spec) -> list[str]:
