@@ -445,7 +445,12 @@ def _write_metrics(out: Path, history: list[dict]) -> None:
         w.writerows(history)
 
 
-def _plot(out: Path, history: list[dict], results: dict[str, EvalResult]) -> None:
+def _plot(
+    out: Path, history: list[dict], results: dict[str, EvalResult], target: str = "binary"
+) -> None:
+    """``curves.png`` and ``pr.png``. With the robustness target the training loss is against
+    soft targets (it includes their entropy), the validation loss against the binary label: the
+    legend says so, since the two curves then measure different things."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -455,8 +460,9 @@ def _plot(out: Path, history: list[dict], results: dict[str, EvalResult]) -> Non
     epochs = [h["epoch"] for h in history]
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     colour = {"train": "C0", "image_wise": "C1", "object_wise": "C2"}  # the same in both panels
+    train_label = "train" if target == "binary" else "train (robustness target)"
     axes[0].plot(
-        epochs, [h["train_loss"] for h in history], "o--", color=colour["train"], label="train"
+        epochs, [h["train_loss"] for h in history], "o--", color=colour["train"], label=train_label
     )
     for name in results:
         c = colour.get(name)
@@ -673,7 +679,7 @@ def train(
         _save_state(out, optimizer, epoch + 1, step, history, fingerprint)
         _write_metrics(out, history)
         if epoch + 1 == config.epochs:
-            _plot(out, history, results)
+            _plot(out, history, results, config.target)
     return json.loads((out / "model.json").read_text())
 
 
