@@ -730,48 +730,16 @@ class Inspector:
         frame_camera(self.server, look_at, distance_m, direction)
 
     def _draw_candidates(self) -> None:
-        c, scene = self.candidates, self.server.scene
+        c = self.candidates
         if c is None:
             return
+        # The chosen arrow hovers above the cup's apex, pointing down its axis, so the springs
+        # stay visible.
         g = c.grasps
-        length = self._arrow_length_m
-        shown = c.order[: int(self.gui_shown.value)]
-        shown = shown[g.valid[shown]]
-        if len(shown):
-            scene.add_arrows(
-                "/candidates",
-                drawing.compute_grasp_arrows(g.points[shown], g.approaches[shown], length),
-                drawing.compute_quality_colors(g.qualities[shown]),
-                shaft_radius=0.01 * length,
-                head_radius=0.05 * length,
-                head_length=0.15 * length,
-            )
-        else:
-            self._remove("/candidates")
-        if c.chosen >= 0:
-            # Hovering above the cup's apex, pointing down its axis, so the springs stay visible.
-            v = g.approaches[c.chosen]
-            tip = g.points[c.chosen] - 1.3 * self.cup.height_m * v
-            scene.add_arrows(
-                "/chosen",
-                drawing.compute_grasp_arrows(tip[None], v[None], length),
-                CHOSEN_RGB,
-                shaft_radius=0.025 * length,
-                head_radius=0.07 * length,
-                head_length=0.2 * length,
-            )
-        else:
-            self._remove("/chosen")
-        if c.chosen >= 0 and c.recorded and self._trial is not None:
-            outcome = "success" if self._trial.success else "failure"
-            scene.add_label(
-                "/chosen_label",
-                f"executed: {outcome} ({self._trial.reason})",
-                position=tip - length * v,
-                anchor="bottom-center",
-            )
-        else:
-            self._remove("/chosen_label")
+        num_shown = draw_plan(
+            self.server, c, self.gui_shown.value, self._arrow_length_m, (0.01, 0.05, 0.15),
+            self._arrow_length_m, (0.025, 0.07, 0.2), 1.3 * self.cup.height_m, self._trial,
+        )  # fmt: skip
         self._apply_visibility()
         if c.error:
             text = f"`{c.planner}` failed: `{c.error}`"
@@ -780,7 +748,7 @@ class Inspector:
             best = "no grasp chosen" if c.chosen < 0 else f"chosen quality {_fmt(q)}"
             text = f"`{c.planner}`: {len(c)} candidates, {best}."
         self.gui_plan_text.content = (
-            f"{text}\n\nArrows (best {len(shown)} of {len(c)}): quality red (0) to green (1); "
+            f"{text}\n\nArrows (best {num_shown} of {len(c)}): quality red (0) to green (1); "
             "the blue one points at the chosen grasp. Click the object to select the nearest "
             "candidate."
         )
@@ -848,9 +816,7 @@ class Inspector:
         return "\n\n".join(lines)
 
     def _remove(self, name: str) -> None:
-        handle = self.server.scene.get_handle_by_name(name)
-        if handle is not None:
-            handle.remove()
+        remove_node(self.server, name)
 
     def _on_click(self, event) -> None:
         with self._lock:
@@ -861,6 +827,73 @@ class Inspector:
             index = drawing.compute_nearest_to_ray(points, event.ray_origin, event.ray_direction)
             if index >= 0:
                 self.select(self.candidates.rank_of(index))
+
+
+def remove_node(server, name: str) -> None:
+    """Remove scene node ``name`` if it exists."""
+    handle = server.scene.get_handle_by_name(name)
+    if handle is not None:
+        handle.remove()
+
+
+def draw_plan(
+    server,
+    candidates: CandidateSet,
+    num_shown: int,
+    length_m: float,
+    widths: tuple[float, float, float],
+    chosen_length_m: float,
+    chosen_widths: tuple[float, float, float],
+    chosen_offset_m: float,
+    executed=None,
+) -> int:
+    """The best ``num_shown`` candidates as arrows coloured by quality, the chosen grasp as a
+    blue arrow ending ``chosen_offset_m`` above its point, and, for a recorded grasp, the label
+    of its executed outcome (``executed``: a record with ``success`` and ``reason``).
+
+    ``widths`` and ``chosen_widths`` are (shaft radius, head radius, head length) as fractions of
+    the arrow's length. Nodes ``/candidates``, ``/chosen`` and ``/chosen_label``. Returns the
+    number of candidate arrows drawn.
+    """
+    c, scene, g = candidates, server.scene, candidates.grasps
+    shown = c.order[: int(num_shown)]
+    shown = shown[g.valid[shown]]
+    if len(shown):
+        scene.add_arrows(
+            "/candidates",
+            drawing.compute_grasp_arrows(g.points[shown], g.approaches[shown], length_m),
+            drawing.compute_quality_colors(g.qualities[shown]),
+            shaft_radius=widths[0] * length_m,
+            head_radius=widths[1] * length_m,
+            head_length=widths[2] * length_m,
+        )
+    else:
+        remove_node(server, "/candidates")
+    if c.chosen < 0:
+        remove_node(server, "/chosen")
+        remove_node(server, "/chosen_label")
+        return len(shown)
+    v = g.approaches[c.chosen]
+    tip = g.points[c.chosen] - chosen_offset_m * v
+    scene.add_arrows(
+        "/chosen",
+        drawing.compute_grasp_arrows(tip[None], v[None], chosen_length_m),
+        CHOSEN_RGB,
+        shaft_radius=chosen_widths[0] * chosen_length_m,
+        head_radius=chosen_widths[1] * chosen_length_m,
+        head_length=chosen_widths[2] * chosen_length_m,
+    )
+    if c.recorded and executed is not None:
+        outcome = "success" if executed.success else "failure"
+        scene.add_label(
+            "/chosen_label",
+            f"executed: {outcome} ({executed.reason})",
+            position=tip - chosen_length_m * v,
+            anchor="bottom-center",
+        )
+    else:
+        remove_node(server, "/chosen_label")
+    return len(shown)
 
 
 def create_server(viser, host: str, port: int):

@@ -38,7 +38,6 @@ from suctionkit.geometry import invert_transform, transform_points
 from suctionkit.heap import compute_bin_walls
 from suctionkit.inspector import drawing
 from suctionkit.inspector.app import (
-    CHOSEN_RGB,
     DEFAULT_ARROWS_SHOWN,
     DEFAULT_PLANNER,
     MAX_ARROWS_SHOWN,
@@ -47,7 +46,9 @@ from suctionkit.inspector.app import (
     _wxyz,
     compute_candidates,
     create_server,
+    draw_plan,
     frame_camera,
+    remove_node,
 )
 
 log = logging.getLogger(__name__)
@@ -233,9 +234,7 @@ class BinInspector:
             handle.visible = bool(visible)
 
     def _remove(self, name: str) -> None:
-        handle = self.server.scene.get_handle_by_name(name)
-        if handle is not None:
-            handle.remove()
+        remove_node(self.server, name)
 
     # ---------------------------------------------------------------------------- updates
     def _on_planner(self) -> None:
@@ -334,47 +333,14 @@ class BinInspector:
         self._apply_visibility()
 
     def _draw_candidates(self) -> None:
-        c, scene = self.candidates, self.server.scene
+        c = self.candidates
         if c is None:
             return
-        g = c.grasps
-        length = ARROW_LENGTH_M
-        shown = c.order[: int(self.gui_shown.value)]
-        shown = shown[g.valid[shown]]
-        if len(shown):
-            scene.add_arrows(
-                "/candidates",
-                drawing.compute_grasp_arrows(g.points[shown], g.approaches[shown], length),
-                drawing.compute_quality_colors(g.qualities[shown]),
-                shaft_radius=0.02 * length,
-                head_radius=0.07 * length,
-                head_length=0.2 * length,
-            )
-        else:
-            self._remove("/candidates")
-        if c.chosen >= 0:
-            v = g.approaches[c.chosen]
-            tip = g.points[c.chosen] - 0.5 * length * v
-            scene.add_arrows(
-                "/chosen",
-                drawing.compute_grasp_arrows(tip[None], v[None], 2.0 * length),
-                CHOSEN_RGB,
-                shaft_radius=0.08 * length,
-                head_radius=0.2 * length,
-                head_length=0.4 * length,
-            )
-        else:
-            self._remove("/chosen")
-        if c.chosen >= 0 and c.recorded and self.pick is not None:
-            outcome = "success" if self.pick.success else "failure"
-            scene.add_label(
-                "/chosen_label",
-                f"executed: {outcome} ({self.pick.reason})",
-                position=tip - 2.0 * length * v,
-                anchor="bottom-center",
-            )
-        else:
-            self._remove("/chosen_label")
+        g, length = c.grasps, ARROW_LENGTH_M
+        num_shown = draw_plan(
+            self.server, c, self.gui_shown.value, length, (0.02, 0.07, 0.2),
+            2.0 * length, (0.04, 0.1, 0.2), 0.5 * length, self.pick,
+        )  # fmt: skip
         self._apply_visibility()
         if c.error:
             text = f"`{c.planner}` failed: `{c.error}`"
@@ -385,7 +351,7 @@ class BinInspector:
             on = len(np.unique(self.segments_of(g.points[g.valid]))) if len(g) else 0
             text = f"`{c.planner}`: {len(c)} candidates on {on} segments, {best}."
         self.gui_plan_text.content = (
-            f"{text}\n\nArrows (best {len(shown)} of {len(c)}): quality red (0) to green (1); "
+            f"{text}\n\nArrows (best {num_shown} of {len(c)}): quality red (0) to green (1); "
             "the blue one is the " + ("executed" if c.recorded else "chosen") + " grasp."
         )
 
