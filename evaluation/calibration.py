@@ -52,6 +52,7 @@ PAPER = {
     "torque_scaling": 1000.0,
     "friction_mean": 0.5,
     "perturbation_scale": 1.0,
+    "lateral_accel_m_s2": 0.0,
     "mass_kg": 1.0,
     "num_samples": 10,
 }
@@ -65,11 +66,14 @@ GRID = {
     "torque_scaling": (100.0, 300.0, 1000.0, 3000.0),
     "friction_mean": (0.3, 0.5, 0.7, 0.9),
     "perturbation_scale": (0.0, 0.5, 1.0, 2.0),
+    "lateral_accel_m_s2": (0.0, 1.5, 3.0, 6.0, 9.0, 12.0),
     "mass_kg": (0.25, 0.5, 1.0, 2.0, "object"),
 }
 """Values swept per parameter (coordinate descent). 12.4 N is the judge's p*A (70 kPa over the
 15 mm cup's area); ``perturbation_scale`` multiplies the grasp and object translation and
-rotation standard deviations together; ``"object"`` is each object's own mass."""
+rotation standard deviations together; ``lateral_accel_m_s2`` is the horizontal acceleration of
+the held object (``Perturbations.lateral_accel_m_s2``; 3 m/s^2 is the judge's transport);
+``"object"`` is each object's own mass."""
 
 J_GRID = (5, 10, 20, 40)
 """J values of the final cost-accuracy sweep at the best point."""
@@ -91,13 +95,14 @@ def create_contact_model(parameters: dict) -> ContactModel:
         raise ConfigError(f"unknown calibration parameter(s) {unknown}; known: {sorted(PAPER)}")
     p = {**PAPER, **parameters}
     cup = SuctionCup().replace(**{k: float(p[k]) for k in CUP_KEYS})
-    base = Perturbations()
+    base = Perturbations.paper()
     scale = float(p["perturbation_scale"])
     pert = Perturbations(
         **{
             **{k: getattr(base, k) for k in base.__dataclass_fields__},
             **{k: getattr(base, k) * scale for k in SCALED_PERTURBATIONS},
             "friction_mean": float(p["friction_mean"]),
+            "lateral_accel_m_s2": float(p["lateral_accel_m_s2"]),
         }
     )
     mass = p["mass_kg"] if p["mass_kg"] == "object" else float(p["mass_kg"])

@@ -9,12 +9,15 @@ import numpy as np
 from suctionkit.config import ConfigMixin
 
 CALIBRATION_RUN = (
-    "docs/results/calibration.json: `suctionkit calibrate trials90 --out calib90` on 1,345 "
-    "known-random trials (`suctionkit evaluate --protocol known-random --objects objects90 "
-    "--trials 5`) of 90 generated validation objects (`suctionkit objects generate --seed 2 "
-    "--count 90`); held-out AP 0.815 at J = 10 against the paper constants' 0.618"
+    "docs/results/calibration_lateral.json: `suctionkit calibrate trials90 --out "
+    "calib90-lateral` on 1,345 known-random trials (`suctionkit evaluate --protocol "
+    "known-random --objects objects90 --trials 5`) of 90 generated validation objects "
+    "(`suctionkit objects generate --seed 2 --count 90`); held-out AP 0.855 (Spearman 0.703) "
+    "at J = 40 against the paper constants' 0.618 (0.476) and the previous calibration's "
+    "0.846 (0.666, docs/results/calibration.json, before the sideways acceleration existed)"
 )
-"""The run that chose the calibrated defaults of :class:`SuctionCup` (docs/calibration.md)."""
+"""The run that chose the calibrated defaults of :class:`SuctionCup` and
+:class:`~suctionkit.contact.Perturbations` (docs/calibration.md)."""
 
 
 @dataclass(frozen=True)
@@ -51,9 +54,9 @@ class SuctionCup(ConfigMixin):
     """Largest allowed relative change in any spring's length (paper: 10 %, from ref. [26])."""
     vacuum_force_n: float = 250.0
     """Vacuum force V in newtons (paper)."""
-    kappa: float = 0.01
+    kappa: float = 0.02
     """Material limit kappa bounding the elastic restoring torques: calibrated
-    (:data:`CALIBRATION_RUN`), twice the paper's 0.005. Only the product with
+    (:data:`CALIBRATION_RUN`), four times the paper's 0.005. Only the product with
     ``torque_scaling`` enters the torque limits (``s pi r kappa / sqrt(2)``)."""
     torque_scaling: float = 1000.0
     """Scale applied to the elastic torque limits (authors' code)."""

@@ -15,6 +15,7 @@ from planners.pointcloud import (
     compute_planarity_centroid_quality,
     compute_planarity_quality,
 )
+from suctionkit.contact import Perturbations
 from suctionkit.cup import SuctionCup
 from suctionkit.errors import ConfigError, PlannerInputError
 from suctionkit.grasp import SuctionGrasps
@@ -537,7 +538,10 @@ def test_wrench_planners_can_hold_the_objects_own_mass(box_obs):
         return planners.create("wrench_resistance", cup=paper, **kw).score(light, off)[0]
 
     def rwr(**kw):
-        return planners.create("robust_wrench_resistance", cup=paper, **kw).score(light, off)[0]
+        pert = Perturbations.paper()  # gravity alone, as the torques above
+        return planners.create(
+            "robust_wrench_resistance", cup=paper, perturbations=pert, **kw
+        ).score(light, off)[0]
 
     assert wr() == 0.0  # 1 kg
     assert wr(mass_kg="object") == 1.0

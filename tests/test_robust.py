@@ -1,11 +1,13 @@
 """Robust wrench resistance: perturbation sampling and the Monte-Carlo quality.
 
-Numbers used below (default cup): a spring first exceeds 10 % at a tilt of 13.9 degrees
+Numbers used below (the paper's cup): a spring first exceeds 10 % at a tilt of 13.9 degrees
 (0.2424 rad) when a vertex faces the tilt, about 15 degrees between vertices; a 1 kg object is
 dropped once the lever arm exceeds ~11.7 mm along a frame axis (test_wrench.py).
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 import pytest
@@ -23,6 +25,10 @@ from suctionkit.geometry import exp_so3, make_transform
 from suctionkit.grasp import SuctionGrasps
 
 TOP = 0.025
+PAPER = Perturbations.paper()
+"""The analytic numbers here are the paper's cup (the ``cup`` fixture) under the paper's
+perturbations; the calibrated defaults' sideways acceleration would load the paper cup's
+torque limit as well."""
 DOWN = [0.0, 0.0, -1.0]
 
 
@@ -31,13 +37,18 @@ def top_grasps(xs):
 
 
 def test_head_on_at_the_centre_of_a_large_face_is_robust(box, cup):
-    # Default perturbations: the approach tilts by grasp and object rotations, each N(0, 0.1^2)
+    # The paper's perturbations: the approach tilts by grasp and object rotations, each N(0, 0.1^2)
     # per axis, so the tilt is roughly Rayleigh with sigma = 0.1 sqrt(2); P(tilt < 0.2424) =
     # 1 - exp(-0.2424^2 / (2 * 0.02)) = 0.77 (a little more between vertices). The lever arm
     # (COM 2.5 mm, grasp point 1 mm, object rotation 0.1 * 25 mm per axis) stays well under
     # 11.7 mm, so almost every sealed sample holds.
     res = compute_robustness(
-        box, top_grasps([0.0]), cup, num_samples=1000, rng=np.random.default_rng(0)
+        box,
+        top_grasps([0.0]),
+        cup,
+        num_samples=1000,
+        rng=np.random.default_rng(0),
+        perturbations=Perturbations.paper(),
     )
     assert res.valid[0] and res.nominal_sealed[0]
     assert 0.74 < res.seal_fraction[0] < 0.86
@@ -77,12 +88,65 @@ def test_without_perturbations_the_quality_is_the_nominal_verdict(box, cup):
     assert res.nominal_reason.tolist()[-1] == 2  # near the edge: no contact
 
 
+def test_sideways_acceleration_loads_the_height_of_the_centre_of_mass(box, cup):
+    # A head-on grasp over the COM of the 5 cm box: gravity makes no torque, a sideways
+    # acceleration a makes m a h with h = 25 mm. The paper cup's elastic torque limit (1 kg) is
+    # 0.115 N m along a frame axis and 0.162 N m along a diagonal (with the residual tolerance),
+    # so a = 2 m/s^2 (0.05 N m) holds at every direction and roll and a = 8 (0.2 N m) at none;
+    # the 8 N of shear is far inside the friction limit (mu V = 125 N).
+    g = top_grasps([0.0])
+    quality = {}
+    for a in (0.0, 2.0, 8.0):
+        pert = dataclasses.replace(Perturbations.none(), lateral_accel_m_s2=a)
+        res = compute_robustness(
+            box, g, cup, num_samples=200, perturbations=pert, rng=np.random.default_rng(3)
+        )
+        quality[a] = res.quality[0]
+    assert quality == {0.0: 1.0, 2.0: 1.0, 8.0: 0.0}
+
+
+def test_sideways_acceleration_is_horizontal_and_uniform_in_direction():
+    from suctionkit.contact.robust import _horizontal
+
+    rng = np.random.default_rng(0)
+    gravity = exp_so3(rng.normal(0.0, 1.0, (4000, 3))) @ np.array([0.0, 0.0, -1.0])
+    u = _horizontal(gravity, rng)
+    np.testing.assert_allclose(np.linalg.norm(u, axis=1), 1.0, atol=1e-12)
+    np.testing.assert_allclose(np.einsum("ni,ni->n", u, gravity), 0.0, atol=1e-12)
+    flat = _horizontal(np.tile([0.0, 0.0, -1.0], (4000, 1)), rng)  # gravity straight down
+    angle = np.arctan2(flat[:, 1], flat[:, 0])
+    counts, _ = np.histogram(angle, bins=8, range=(-np.pi, np.pi))
+    assert counts.min() > 400 and counts.max() < 600  # 500 expected per octant
+
+
+def test_paper_perturbations_and_zero_acceleration_draw_the_same_numbers(box, cup):
+    # lateral_accel_m_s2 = 0 draws nothing: the paper's model is reproduced bit for bit.
+    g = top_grasps([0.0, 0.01, 0.02])
+    a = compute_robustness(box, g, cup, 20, np.random.default_rng(5), Perturbations.paper())
+    same = Perturbations(
+        grasp_point_m=1e-3,
+        grasp_rotation_rad=0.1,
+        object_translation_m=1e-3,
+        object_rotation_rad=0.1,
+        lateral_accel_m_s2=0.0,
+    )
+    b = compute_robustness(box, g, cup, 20, np.random.default_rng(5), same)
+    np.testing.assert_array_equal(a.quality, b.quality)
+    assert Perturbations.paper().lateral_accel_m_s2 == 0.0
+    assert Perturbations().lateral_accel_m_s2 > 0  # calibrated (suctionkit.cup.CALIBRATION_RUN)
+
+
 def test_edge_grasp_is_not_robust_and_rows_do_not_mix(box, cup):
     # 3 mm from the edge the ring overhangs by 4.5 mm. The point is 54 mm from the COM, so the
     # 0.1 rad object rotation moves it by ~5 mm: a few samples land far enough inside to seal,
     # but none holds 1 kg on a 47 mm lever arm.
     res = compute_robustness(
-        box, top_grasps([0.0, 0.047, 0.0]), cup, num_samples=100, rng=np.random.default_rng(3)
+        box,
+        top_grasps([0.0, 0.047, 0.0]),
+        cup,
+        num_samples=100,
+        rng=np.random.default_rng(3),
+        perturbations=Perturbations.paper(),
     )
     assert res.quality[1] == 0.0 and res.seal_fraction[1] < 0.2
     assert not res.nominal_sealed[1]
@@ -95,9 +159,9 @@ def test_gravity_direction_follows_the_object_pose(box, cup):
     # > tau_max = 0.083 N m, so it drops.
     T = make_transform(exp_so3([[np.pi / 2, 0, 0]])[0])
     g = top_grasps([0.0])
-    upright = compute_robust_wrench_resistance(box, g, cup, 50, np.random.default_rng(4))
+    upright = compute_robust_wrench_resistance(box, g, cup, 50, np.random.default_rng(4), PAPER)
     rolled = compute_robust_wrench_resistance(
-        box, g, cup, 50, np.random.default_rng(4), T_world_object=T
+        box, g, cup, 50, np.random.default_rng(4), PAPER, T_world_object=T
     )
     assert upright[0] > 0.6 and rolled[0] == 0.0
 
@@ -107,7 +171,9 @@ def test_degenerate_grasps_give_zero_quality_and_the_rest_is_computed(box, cup):
         [[0, 0, TOP], [0, 0, TOP], [np.nan, 0, 0], [0, 0, TOP + 0.05], [0.001, 0, TOP]],
         [DOWN, [0, 0, 0], DOWN, DOWN, DOWN],
     )
-    res = compute_robustness(box, g, cup, num_samples=50, rng=np.random.default_rng(5))
+    res = compute_robustness(
+        box, g, cup, num_samples=50, rng=np.random.default_rng(5), perturbations=PAPER
+    )
     assert res.valid.tolist() == [True, False, False, False, True]
     assert np.all(np.isfinite(res.quality)) and np.all((res.quality >= 0) & (res.quality <= 1))
     np.testing.assert_array_equal(res.quality[1:4], 0.0)
@@ -152,7 +218,9 @@ def test_large_batches_are_processed_in_blocks(box, cup, monkeypatch):
 
     monkeypatch.setattr(robust_module, "ROBUST_CHUNK_ROWS", 40)  # 4 grasps of 10 samples
     g = top_grasps([0.0, 0.047] * 7)
-    res = compute_robustness(box, g, cup, num_samples=10, rng=np.random.default_rng(8))
+    res = compute_robustness(
+        box, g, cup, num_samples=10, rng=np.random.default_rng(8), perturbations=PAPER
+    )
     assert len(res) == 14 and res.num_samples == 10
     assert np.all(res.quality[1::2] == 0.0)  # the edge grasps, in every block
     assert res.quality[0::2].mean() > 0.6  # the centre grasps

@@ -41,18 +41,23 @@ class Perturbations:
 
     The paper writes them as ``N(0, s I)``; they are read as standard deviations, as the
     authors' code names them ``sigma`` (as variances, 0.001 would move the grasp point by 3 cm,
-    twice the cup's diameter). Defaults are the paper's values (Appendix V-A).
+    twice the cup's diameter). The grasp and object translations and rotations are half the
+    paper's values (Appendix V-A: 1 mm and 0.1 rad) and the held object is accelerated
+    sideways by 6 m/s^2: both calibrated (:data:`suctionkit.cup.CALIBRATION_RUN`, the highest
+    AP on the judge's executed validation grasps). :meth:`paper` gives the paper's values.
     """
 
-    grasp_point_m: float = 1e-3
-    """Translation of the grasp point, per axis."""
-    grasp_rotation_rad: float = 0.1
-    """Rotation of the approach direction, per axis of the rotation vector (Lie algebra)."""
-    object_translation_m: float = 1e-3
-    """Translation of the object pose, per axis."""
-    object_rotation_rad: float = 0.1
+    grasp_point_m: float = 5e-4
+    """Translation of the grasp point, per axis (calibrated; paper 1 mm)."""
+    grasp_rotation_rad: float = 0.05
+    """Rotation of the approach direction, per axis of the rotation vector (Lie algebra;
+    calibrated, paper 0.1 rad)."""
+    object_translation_m: float = 5e-4
+    """Translation of the object pose, per axis (calibrated; paper 1 mm)."""
+    object_rotation_rad: float = 0.05
     """Rotation of the object pose about its centre of mass, per axis of the rotation vector;
-    it moves the grasp relative to the object and turns the gravity direction."""
+    it moves the grasp relative to the object and turns the gravity direction (calibrated;
+    paper 0.1 rad)."""
     center_of_mass_m: float = 2.5e-3
     """Displacement of the centre of mass, per axis."""
     friction_mean: float = 0.5
@@ -63,6 +68,15 @@ class Perturbations:
     """Truncation interval of the friction coefficient."""
     wrench_force_n: float = 0.01
     """Gaussian noise added to the target force, per axis (paper: N(0, 0.01 I))."""
+    lateral_accel_m_s2: float = 6.0
+    """Horizontal acceleration of the held object (the robot moving it away), applied at the
+    centre of mass in a uniformly random horizontal direction per sample: the target force
+    becomes ``m (g + a)`` with ``|a| = lateral_accel_m_s2`` perpendicular to gravity. Its
+    torque about the contact grows with the height of the centre of mass below the cup, which
+    gravity alone never loads (a tall object grasped on top). Calibrated at 6 m/s^2 (twice the
+    judge's 3 m/s^2 transport acceleration, whose start is a jerk); 0 is the paper's wrench
+    (gravity alone) and draws no random numbers, so results at 0 are the paper's model bit for
+    bit."""
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -78,6 +92,18 @@ class Perturbations:
             )
 
     @classmethod
+    def paper(cls, **changes) -> Perturbations:
+        """The paper's values (Appendix V-A): 1 mm and 0.1 rad, gravity alone."""
+        values = {
+            "grasp_point_m": 1e-3,
+            "grasp_rotation_rad": 0.1,
+            "object_translation_m": 1e-3,
+            "object_rotation_rad": 0.1,
+            "lateral_accel_m_s2": 0.0,
+        }
+        return cls(**{**values, **changes})
+
+    @classmethod
     def none(cls, friction: float = 0.5) -> Perturbations:
         """No perturbation at all (every sample is the nominal grasp, with a fixed friction)."""
         return cls(
@@ -90,6 +116,7 @@ class Perturbations:
             friction_std=0.0,
             friction_range=(0.0, max(1.0, friction)),
             wrench_force_n=0.0,
+            lateral_accel_m_s2=0.0,
         )
 
 
@@ -162,7 +189,8 @@ def compute_robustness(
         Source of all perturbations and cup rolls; ``None`` uses ``default_rng(0)`` so that
         results are reproducible.
     perturbations : Perturbations, optional
-        Defaults to ``Perturbations()`` (the paper's values).
+        Defaults to ``Perturbations()`` (the calibrated values; ``Perturbations.paper()`` for
+        the paper's).
     T_world_object : (4, 4) or (N, 4, 4) float, optional
         Object pose; sets the nominal gravity direction (world -z) in the object frame. A stack
         gives each grasp its own pose (one batch for grasps executed in several poses).
@@ -182,7 +210,9 @@ def compute_robustness(
     in the moved object frame as ``p' = R_o^T (p + dp - c - t_o) + c``, ``v' = R_o^T exp(dw) v``,
     and gravity turns by ``R_o^T``. The centre of mass moves by ``N(0, sc^2 I)``, the friction
     coefficient is drawn from the truncated Gaussian and the target force gets Gaussian noise.
-    The seal is recomputed on the perturbed grasp with a random roll, without the
+    With ``lateral_accel_m_s2`` > 0 the target force also gets ``m a`` along a random direction
+    perpendicular to the perturbed gravity. The seal is recomputed on the perturbed grasp with a
+    random roll, without the
     surface-distance validity check (a perturbed grasp is off the surface by design; the cup
     seals where its approach line meets the mesh), then the ring wrench resistance.
     """
@@ -242,6 +272,8 @@ def _robust_block(obj, grasps, cup, j, rng, pert, gravity, mass_kg) -> RobustRes
     mu = sample_truncated_normal(pert.friction_mean, pert.friction_std, lo, hi, m, rng)
     weight = np.repeat(mass_kg, j)[:, None] * GRAVITY_M_S2
     force = weight * g_s + rng.normal(0.0, pert.wrench_force_n, (m, 3))
+    if pert.lateral_accel_m_s2 > 0 and m:
+        force += (weight / GRAVITY_M_S2) * pert.lateral_accel_m_s2 * _horizontal(g_s, rng)
     roll = rng.uniform(0.0, 2.0 * np.pi, n + m)
 
     # One seal computation (one ray cast) for the nominal grasps and all samples.
@@ -269,6 +301,17 @@ def _robust_block(obj, grasps, cup, j, rng, pert, gravity, mass_kg) -> RobustRes
         nominal_max_stretch=core.max_stretch[:n],
         num_samples=j,
     )
+
+
+def _horizontal(gravity: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """(M, 3) unit vectors perpendicular to each (unit) gravity direction, uniform in angle."""
+    g = gravity / np.linalg.norm(gravity, axis=1, keepdims=True)
+    helper = np.where(np.abs(g[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+    e1 = np.cross(g, helper)
+    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
+    e2 = np.cross(g, e1)
+    theta = rng.uniform(0.0, 2.0 * np.pi, (len(g), 1))
+    return np.cos(theta) * e1 + np.sin(theta) * e2
 
 
 def _resists(core: SealCore, offset: int, sealed, com_s, force, mu, cup) -> np.ndarray:
