@@ -260,11 +260,14 @@ class LearnedPlanner(Planner):
             return super().rank(obs, grasps)
 
     def weights_path(self) -> Path:
-        """The checkpoint this planner uses (the shipped one when ``weights`` is None)."""
-        if self.weights is None:
-            from suctionkit.learn import shipped_model_path
+        """The checkpoint this planner uses: the shipped default when ``weights`` is None, a
+        shipped model when it is one's name (``weights=gqcnn-dn3``), else the path given."""
+        from suctionkit.learn import SHIPPED_MODELS, shipped_model_path
 
+        if self.weights is None:
             return shipped_model_path(self.default_weights)
+        if str(self.weights) in SHIPPED_MODELS and not Path(self.weights).exists():
+            return shipped_model_path(str(self.weights))
         return Path(self.weights)
 
     def model(self):

@@ -238,6 +238,7 @@ def _bundled_names() -> set[str]:
         "gqcnn-dn3-image",
         "gqcnn-dn3-centroid",
         "gqcnn-dn3-centroid-soft",
+        "gqcnn-dn3-centroid-lateral",
         "gqcnn-heap",
     ],
 )
@@ -262,6 +263,7 @@ def test_shipped_models_load_and_their_cards_are_consistent(name):
         "gqcnn-dn3-image": "dexnet3-image",
         "gqcnn-dn3-centroid": "dexnet3-image",
         "gqcnn-dn3-centroid-soft": "dexnet3-image",
+        "gqcnn-dn3-centroid-lateral": "dexnet3-image",
         "gqcnn-heap": "dexnet4-heap",
     }[name]
     assert training["dataset_card"].startswith("# Dex-Net 3.0 suction dataset")
@@ -274,7 +276,8 @@ def test_shipped_models_load_and_their_cards_are_consistent(name):
     # threshold 0.3 (docs/dataset.md), on objects of the training families only.
     # gqcnn's network fits the label's sample mean (train --target robustness), the rest the
     # binary label.
-    target = "robustness" if name == "gqcnn-dn3-centroid-soft" else "binary"
+    soft = ("gqcnn-dn3-centroid-soft", "gqcnn-dn3-centroid-lateral")
+    target = "robustness" if name in soft else "binary"
     assert card["label"].get("target", "binary") == target
     assert card["label"]["threshold"] == 0.3
     noise = training["noise"]
@@ -285,6 +288,14 @@ def test_shipped_models_load_and_their_cards_are_consistent(name):
     assert objects and not families & _bundled_names()
     norm = card["normalization"]
     assert float(model.image_std) == pytest.approx(norm["image_std"])
+
+
+def test_weights_may_name_a_shipped_model():
+    from suctionkit.learn import shipped_model_path
+
+    planner = GQCNNPlanner(weights="gqcnn-dn3")
+    assert planner.weights_path() == shipped_model_path("gqcnn-dn3")
+    assert GQCNNPlanner(weights="runs/x/model").weights_path() == Path("runs/x/model")
 
 
 def test_cem_final_samples_stay_spread_over_distinct_pixels(random_weights, obs):
