@@ -11,10 +11,11 @@ rank correlation. All grasps of an object go into one batched :func:`compute_rob
 per grid point (each grasp with its own pose), with the same random draws at every grid point
 (common random numbers), so that two grid points differ by their parameters, not their noise.
 
-The search is coordinate descent from the paper's constants: each pass sweeps one parameter at
-a time over its grid (:data:`GRID`) with the others at the best point so far, and keeps the
-value of highest AP on the fitting objects (ties: the earlier, i.e. the current value). Then J
-is swept at the best point as a cost-accuracy trade. The objects are split into fitting and
+The search is coordinate descent, once from the paper's constants and once from the judge's
+physical load (:data:`STARTS`): each pass sweeps one parameter at a time over its grid
+(:data:`GRID`) with the others at the best point so far, and keeps the value of highest AP on
+the fitting objects (ties: the earlier, i.e. the current value). The best point of all descents
+wins; then J is swept there as a cost-accuracy trade. The objects are split into fitting and
 held-out ones (per class, by a seeded shuffle); every grid point's AP is reported on both, the
 choice uses the fitting objects only.
 
@@ -60,9 +61,9 @@ PAPER = {
 
 GRID = {
     "height_m": (0.0075, 0.01125, 0.015, 0.0225, 0.03),
-    "max_stretch": (0.05, 0.075, 0.10, 0.15, 0.20),
+    "max_stretch": (0.05, 0.075, 0.10, 0.15, 0.20, 0.30),
     "vacuum_force_n": (6.0, 12.4, 25.0, 50.0, 100.0, 250.0),
-    "kappa": (0.001, 0.0025, 0.005, 0.01, 0.02),
+    "kappa": (0.0005, 0.001, 0.0025, 0.005, 0.01, 0.02),
     "torque_scaling": (100.0, 300.0, 1000.0, 3000.0),
     "friction_mean": (0.3, 0.5, 0.7, 0.9),
     "perturbation_scale": (0.0, 0.5, 1.0, 2.0),
@@ -74,6 +75,17 @@ GRID = {
 rotation standard deviations together; ``lateral_accel_m_s2`` is the horizontal acceleration of
 the held object (``Perturbations.lateral_accel_m_s2``; 3 m/s^2 is the judge's transport);
 ``"object"`` is each object's own mass."""
+
+PHYSICAL = {**PAPER, "vacuum_force_n": 12.4, "mass_kg": "object"}
+"""The second starting point: the paper's constants with the judge's physical load, the vacuum
+force ``p A`` of its cup (70 kPa over the 15 mm cup, 12.4 N) and each object's own mass in place
+of the authors' 250 N and 1 kg. V and the target mass are coupled (at V = 12.4 N a 1 kg target
+leaves 2.6 N to hold with, and at 250 N the object's mass hardly matters), so a descent that
+moves one parameter at a time from the paper's point never reaches this region."""
+
+STARTS = (PAPER, PHYSICAL)
+"""Starting points of the coordinate descent (:func:`run_calibration`): each is descended
+separately and the best fitting AP over all of them wins."""
 
 J_GRID = (5, 10, 20, 40)
 """J values of the final cost-accuracy sweep at the best point."""
@@ -398,24 +410,28 @@ def run_calibration(
     passes: int = 2,
     seed: int = 0,
     progress=None,
+    starts=STARTS,
 ) -> dict:
-    """Coordinate descent over ``grid`` from :data:`PAPER`, then a J sweep; see the module
-    docstring.
+    """Coordinate descent over ``grid`` from each of ``starts`` (default :data:`PAPER` and
+    :data:`PHYSICAL`), then a J sweep at the best point; see the module docstring.
 
     Returns
     -------
     dict
         ``{"paper", "best", "grid", "reference", "search"}``; every grid entry holds its
-        ``parameters``, ``varied``, ``pass``, ``fit`` and ``heldout`` scores (AP, Spearman),
-        ``seconds`` and ``seconds_per_grasp``.
+        ``parameters``, ``varied``, ``pass``, ``start`` (index into ``starts``), ``fit`` and
+        ``heldout`` scores (AP, Spearman), ``seconds`` and ``seconds_per_grasp``.
     """
     grid = GRID if grid is None else grid
-    unknown = sorted(set(grid) - set(PAPER))
+    starts = [dict(PAPER, **start) for start in starts] or [dict(PAPER)]
+    unknown = sorted(set(grid).union(*starts) - set(PAPER))
     if unknown:
         raise ConfigError(f"unknown grid parameter(s) {unknown}; known: {sorted(PAPER)}")
     held_rows = heldout[trials.object_index]
     fit_rows = ~held_rows
     entries: dict = {}
+
+    start_index = 0
 
     def evaluate(parameters: dict, varied: str | None, pass_index: int) -> dict:
         key = _key(parameters)
@@ -425,6 +441,7 @@ def run_calibration(
                 "parameters": dict(parameters),
                 "varied": varied,
                 "pass": pass_index,
+                "start": start_index,
                 "fit": score(q[fit_rows], trials.success[fit_rows]),
                 "heldout": score(q[held_rows], trials.success[held_rows]),
                 "all": score(q, trials.success),
@@ -439,34 +456,41 @@ def run_calibration(
         ap = entry["fit"]["ap"]
         return -1.0 if ap is None else ap
 
-    current = dict(PAPER)
-    best = evaluate(current, None, 0)
     sweeps = []
-    for pass_index in range(1, passes + 1):
-        changed = False
-        for name, values in grid.items():
-            results = [evaluate({**current, name: v}, name, pass_index) for v in values]
-            sweeps.append(
-                {
-                    "pass": pass_index,
-                    "parameter": name,
-                    "values": list(values),
-                    "fit_ap": [r["fit"]["ap"] for r in results],
-                    "heldout_ap": [r["heldout"]["ap"] for r in results],
-                }
-            )
-            top = max(results, key=fit_ap)
-            if fit_ap(top) > fit_ap(best):
-                best, changed = top, True
-                current = dict(top["parameters"])
-        if not changed:
-            break
+    best = None
+    for start_index, start in enumerate(starts):
+        current = dict(start)
+        start_best = evaluate(current, None, 0)
+        for pass_index in range(1, passes + 1):
+            changed = False
+            for name, values in grid.items():
+                results = [evaluate({**current, name: v}, name, pass_index) for v in values]
+                sweeps.append(
+                    {
+                        "start": start_index,
+                        "pass": pass_index,
+                        "parameter": name,
+                        "values": list(values),
+                        "fit_ap": [r["fit"]["ap"] for r in results],
+                        "heldout_ap": [r["heldout"]["ap"] for r in results],
+                    }
+                )
+                top = max(results, key=fit_ap)
+                if fit_ap(top) > fit_ap(start_best):
+                    start_best, changed = top, True
+                    current = dict(top["parameters"])
+            if not changed:
+                break
+        if best is None or fit_ap(start_best) > fit_ap(best):
+            best = start_best  # the earlier start wins ties (the paper's first)
+    current = dict(best["parameters"])
     if j_grid:
         results = [
             evaluate({**current, "num_samples": int(j)}, "num_samples", passes + 1) for j in j_grid
         ]
         sweeps.append(
             {
+                "start": best["start"],
                 "pass": passes + 1,
                 "parameter": "num_samples",
                 "values": list(j_grid),
@@ -493,9 +517,11 @@ def run_calibration(
         "sweeps": sweeps,
         "reference": reference,
         "search": {
-            "method": "coordinate descent from the paper's constants: each pass sweeps one "
-            "parameter over its values with the others at the best point so far and keeps the "
-            "highest AP on the fitting objects; then J is swept at the best point",
+            "method": "coordinate descent from each start (the paper's constants, then the "
+            "judge's physical load): each pass sweeps one parameter over its values with the "
+            "others at the best point so far and keeps the highest AP on the fitting objects; "
+            "the best point over all starts wins and J is swept there",
+            "starts": starts,
             "passes": passes,
             "grid": {k: list(v) for k, v in grid.items()},
             "j_grid": list(j_grid or ()),
@@ -515,16 +541,18 @@ def write_json_atomic(path: str | Path, data: dict) -> None:
 
 
 def plot_calibration(result: dict, path: str | Path) -> None:
-    """AP (fitting and held-out objects) over each parameter's last sweep, one panel each,
-    written atomically as a PNG."""
+    """AP (fitting and held-out objects) over each parameter's last sweep of the descent that
+    found the best point, one panel each, written atomically as a PNG."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    win = result["best"].get("start", 0)  # the descent that found the best point
     last = {}
     for sweep in result["sweeps"]:
-        last[sweep["parameter"]] = sweep
+        if sweep.get("start", 0) == win:
+            last[sweep["parameter"]] = sweep
     names = list(last)
     cols = 3
     rows = max(1, -(-len(names) // cols))

@@ -549,15 +549,14 @@ class WrenchResistancePlanner(KnownModelPlanner):
     Parameters
     ----------{common}
     friction : float
-        Coulomb friction coefficient (the paper's mean, 0.5).
+        Coulomb friction coefficient: 0.9, the calibrated friction mean
+        (``suctionkit.cup.CALIBRATION_RUN``; the paper's 0.5).
     mass_kg : float, "object" or None
-        Mass whose weight is the target wrench. None (default) is gravity on 1 kg, the authors'
-        target for every object; ``"object"`` is the known object's own mass. In simulation
-        (bundled sets, seed 0) the object's mass classifies random grasps better (Adversarial
-        random-grasp AP 87 % against 45 %) but picks worse best grasps (Basic success 46 %
-        against 86 %): the heavier target stands in for the loads a quasi-static model leaves
-        out (transport acceleration, bellow peel) and keeps the chosen grasp near the centre of
-        mass.
+        Mass whose weight is the target wrench. None (default) is the calibrated contact
+        model's target, each object's own mass (``suctionkit.constants.DEFAULT_TARGET_MASS``);
+        ``1.0`` is the authors' 1 kg for every object. With the paper's cup (V = 250 N) a 1 kg
+        target stood in for the loads a quasi-static model leaves out and kept the chosen grasp
+        near the centre of mass; with the calibrated V = 6 N the object's own weight does that.
     """
 
     def __init__(
@@ -571,7 +570,7 @@ class WrenchResistancePlanner(KnownModelPlanner):
         visibility_tolerance_m: float = 1e-3,
         cup=None,
         contact_model=None,
-        friction: float = 0.5,
+        friction: float = 0.9,
         mass_kg: float | str | None = None,
     ):
         _common_init(self, locals())
@@ -611,10 +610,10 @@ class WrenchResistancePlanner(KnownModelPlanner):
 
 def _target_mass(mass_kg, obj) -> float:
     """The mass whose weight a wrench-resistance planner must hold (see ``mass_kg``)."""
-    from suctionkit.constants import TARGET_MASS_KG
+    from suctionkit.constants import DEFAULT_TARGET_MASS
 
     if mass_kg is None:
-        return TARGET_MASS_KG
+        mass_kg = DEFAULT_TARGET_MASS
     return float(obj.mass_kg) if mass_kg == "object" else float(mass_kg)
 
 
@@ -624,18 +623,17 @@ class RobustWrenchResistancePlanner(KnownModelPlanner):
     Parameters
     ----------{common}
     num_samples : int
-        Perturbed samples per grasp. 40, the calibration's best point
-        (``docs/results/calibration.json``, ``suctionkit calibrate`` on known-random trials of
-        90 seed-2 validation objects): held-out AP 0.846 against 0.815 at the authors' 10, for
-        1.07 against 0.39 ms per grasp, which planning one scene affords.
+        Perturbed samples per grasp. 20, the calibration's best point
+        (``suctionkit.cup.CALIBRATION_RUN``, ``suctionkit calibrate`` on known-random trials of
+        90 seed-2 validation objects): fitting AP 0.925 against 0.905 at the authors' 10 and
+        0.919 at 40.
     seed : int
         Seed of the perturbation samples (see the module docstring).
     perturbations : suctionkit.contact.Perturbations, optional
         Perturbation standard deviations; None uses the contact model's defaults.
     mass_kg : float, "object" or None
-        As for ``wrench_resistance``: None (default) is gravity on 1 kg (the authors' code),
-        ``"object"`` the known object's own mass (in simulation: Adversarial random-grasp AP
-        99 % against 76 %, but Basic best-grasp success 57 % against 86 %).
+        As for ``wrench_resistance``: None (default) is the calibrated target, each object's
+        own mass; ``1.0`` the authors' 1 kg.
     """
 
     def __init__(
@@ -649,7 +647,7 @@ class RobustWrenchResistancePlanner(KnownModelPlanner):
         visibility_tolerance_m: float = 1e-3,
         cup=None,
         contact_model=None,
-        num_samples: int = 40,
+        num_samples: int = 20,
         seed: int = 0,
         perturbations=None,
         mass_kg: float | str | None = None,

@@ -373,7 +373,7 @@ class GQCNNPlanner(LearnedPlanner):
         self.margin_px = margin_px
         self.num_threads = num_threads
 
-    default_weights = "gqcnn-dn3-centroid-soft"
+    default_weights = "gqcnn-dn3-centroid-lateral"
 
     def _sample_candidates(self, obs, context: LearnedContext, rng) -> SuctionGrasps:
         from sklearn.exceptions import ConvergenceWarning

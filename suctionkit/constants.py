@@ -35,4 +35,10 @@ DEFAULT_DENSITY_KG_M3 = 1000.0
 """Density assumed for meshes loaded without a mass or density (water; 3D prints are ~1100)."""
 
 TARGET_MASS_KG = 1.0
-"""Mass whose weight is the default target wrench of wrench resistance (the authors' code)."""
+"""The authors' target mass (their code: gravity on 1 kg for every object); the default of the
+low-level wrench functions, which take a number."""
+
+DEFAULT_TARGET_MASS = "object"
+"""The target mass of the calibrated contact model, the planners and the datasets: each object's
+own mass (``suctionkit.cup.CALIBRATION_RUN``; with the calibrated V = 6 N the weight of the
+object itself decides how far from its centre of mass the cup may hold it)."""

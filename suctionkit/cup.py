@@ -9,24 +9,25 @@ import numpy as np
 from suctionkit.config import ConfigMixin
 
 CALIBRATION_RUN = (
-    "docs/results/calibration_lateral.json: `suctionkit calibrate trials90 --out "
-    "calib90-lateral` on 1,345 known-random trials (`suctionkit evaluate --protocol "
+    "docs/results/calibration_two_starts.json: `suctionkit calibrate trials90 --out "
+    "calib90-two-starts` on 1,345 known-random trials (`suctionkit evaluate --protocol "
     "known-random --objects objects90 --trials 5`) of 90 generated validation objects "
-    "(`suctionkit objects generate --seed 2 --count 90`); held-out AP 0.855 (Spearman 0.703) "
-    "at J = 40 against the paper constants' 0.618 (0.476) and the previous calibration's "
-    "0.846 (0.666, docs/results/calibration.json, before the sideways acceleration existed)"
+    "(`suctionkit objects generate --seed 2 --count 90`); coordinate descent from the paper's "
+    "constants and from the judge's physical load; held-out AP 0.943 (Spearman 0.801) at J = 20 "
+    "against the paper constants' 0.618 (0.476) and the first calibration's 0.846 (0.666, "
+    "docs/results/calibration.json)"
 )
-"""The run that chose the calibrated defaults of :class:`SuctionCup` and
-:class:`~suctionkit.contact.Perturbations` (docs/calibration.md)."""
+"""The run that chose the calibrated defaults of :class:`SuctionCup`,
+:class:`~suctionkit.contact.Perturbations` and the target mass (docs/calibration.md)."""
 
 
 @dataclass(frozen=True)
 class SuctionCup(ConfigMixin):
     """A circular single-bellow suction cup, modelled as a conical spring system.
 
-    Defaults are the paper's hardware (15 mm diameter cup) and model constants (see
-    ``DESIGN.md`` for each source), except the cone height and kappa, which the calibration
-    chose (:data:`CALIBRATION_RUN`; the paper's values are :meth:`paper`).
+    Defaults are the paper's hardware (15 mm diameter cup, 8 vertices, torque scaling 1000)
+    with the cone height, stretch limit, V and kappa the calibration chose
+    (:data:`CALIBRATION_RUN`; the paper's values are :meth:`paper`).
 
     Examples
     --------
@@ -38,26 +39,31 @@ class SuctionCup(ConfigMixin):
 
     radius_m: float = 0.0075
     """Radius r of the contact ring (the paper's cup is 15 mm in diameter)."""
-    height_m: float = 0.03
-    """Cone height h of the undeformed spring pyramid. h = 4r (calibrated, :data:`CALIBRATION_RUN`:
-    the highest AP of the robust metric on the judge's executed validation grasps; the paper's
-    h = 2r ranked them worse): the cone springs reach the 10 % limit at about 23 degrees of
-    surface tilt, the range of a single bellow fold (roughly 10-20 degrees of angle compensation;
-    the judge's bellow stops at 20 degrees and its lip conforms to gentle curvature). h = 2r would
-    reject tilts above ~14 degrees, h = r above ~11."""
+    height_m: float = 0.01125
+    """Cone height h of the undeformed spring pyramid: 1.5 r (calibrated, :data:`CALIBRATION_RUN`;
+    the paper's h = 2r = 15 mm ranks the judge's executed validation grasps a little worse, 0.895
+    against 0.902 fitting AP in the descent's last sweep). With the 20 % stretch limit the cone
+    springs tolerate about as much surface tilt as the paper's h with 10 %."""
     num_vertices: int = 8
     """Number n of perimeter vertices (the paper's Fig. 2 uses 8)."""
     num_spring_samples: int = 3
     """Extra points sampled along each perimeter spring between vertices, so that the rim is
     checked to lie on the surface the whole way (catches edges, ridges and holes)."""
-    max_stretch: float = 0.10
-    """Largest allowed relative change in any spring's length (paper: 10 %, from ref. [26])."""
-    vacuum_force_n: float = 250.0
-    """Vacuum force V in newtons (paper)."""
-    kappa: float = 0.02
-    """Material limit kappa bounding the elastic restoring torques: calibrated
-    (:data:`CALIBRATION_RUN`), four times the paper's 0.005. Only the product with
-    ``torque_scaling`` enters the torque limits (``s pi r kappa / sqrt(2)``)."""
+    max_stretch: float = 0.20
+    """Largest allowed relative change in any spring's length: 20 % (calibrated,
+    :data:`CALIBRATION_RUN`; the paper's 10 %, from its ref. [26], rejects curved patches that
+    the judge's conforming lip seals)."""
+    vacuum_force_n: float = 6.0
+    """Vacuum force V in newtons: 6 N (calibrated, :data:`CALIBRATION_RUN`, with each object's own
+    mass as the target; flat from 4.5 to 12.4 N, the judge's p A, and far below the paper's
+    250 N, at which the object's weight hardly loads the seal). The pull of the target weight
+    leaves ``V - m g`` to press the lip, so heavy objects are held only near their centre of
+    mass, as the judge's bellows cup holds them."""
+    kappa: float = 0.001
+    """Material limit kappa bounding the elastic restoring torques: 0.001 (calibrated,
+    :data:`CALIBRATION_RUN`; the paper's 0.005). Only the product with ``torque_scaling``
+    enters the torque limits (``s pi r kappa / sqrt(2)`` = 0.017 N m here, 0.083 N m with the
+    paper's)."""
     torque_scaling: float = 1000.0
     """Scale applied to the elastic torque limits (authors' code)."""
 
@@ -80,9 +86,11 @@ class SuctionCup(ConfigMixin):
 
     @classmethod
     def paper(cls, **changes) -> SuctionCup:
-        """The paper's constants (h = 2r = 15 mm, kappa = 0.005), for comparisons with the paper
-        and for the analytic tests whose numbers are derived from them."""
-        return cls(**{"height_m": 0.015, "kappa": 0.005, **changes})
+        """The paper's constants (h = 2r = 15 mm, 10 % stretch, V = 250 N, kappa = 0.005), for
+        comparisons with the paper and for the analytic tests whose numbers are derived from
+        them."""
+        values = {"height_m": 0.015, "max_stretch": 0.10, "vacuum_force_n": 250.0, "kappa": 0.005}
+        return cls(**{**values, **changes})
 
     @property
     def diameter_m(self) -> float:

@@ -129,6 +129,43 @@ def test_the_best_point_is_the_one_of_highest_fitting_ap(validation_objects):
     assert {e["varied"] for e in result["grid"]} <= {None, "vacuum_force_n", "kappa"}
 
 
+def test_a_second_start_reaches_coupled_parameters(validation_objects, monkeypatch):
+    # A stand-in for Q that ranks the outcomes perfectly only when V and the target mass move
+    # TOGETHER to the judge's physical load; either one alone is worse than the paper's point.
+    # One-at-a-time descent from the paper's constants cannot get there; the PHYSICAL start can.
+    import tempfile
+    from pathlib import Path
+
+    import evaluation.calibration as calibration
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "trials.jsonl"
+        _write(path, _records(validation_objects, per_object=6))
+        trials, models, _ = calibration.load_calibration_trials([path])
+    success = trials.success.astype(float)
+    noise = np.random.default_rng(0).random(len(trials))
+
+    def fake_qualities(trials_, models_, parameters, seed=0):
+        physical = parameters["vacuum_force_n"] == 12.4 and parameters["mass_kg"] == "object"
+        paper_v = parameters["vacuum_force_n"] == 250.0 and parameters["mass_kg"] == 1.0
+        weight = 1.0 if physical else (0.3 if paper_v else 0.0)
+        return weight * success + (1 - weight) * noise, 0.0
+
+    monkeypatch.setattr(calibration, "compute_qualities", fake_qualities)
+    held = calibration.split_objects(trials, 0.0, 0)
+    grid = {"vacuum_force_n": (12.4, 250.0), "mass_kg": (1.0, "object")}
+    one = calibration.run_calibration(
+        trials, models, held, grid, j_grid=(), starts=(calibration.PAPER,)
+    )
+    both = calibration.run_calibration(trials, models, held, grid, j_grid=())
+    assert one["best"]["parameters"]["vacuum_force_n"] == 250.0  # stuck at the paper's point
+    assert both["best"]["parameters"]["vacuum_force_n"] == 12.4
+    assert both["best"]["parameters"]["mass_kg"] == "object" and both["best"]["start"] == 1
+    assert both["best"]["fit"]["ap"] == pytest.approx(1.0)
+    assert both["paper"]["parameters"] == calibration.PAPER
+    assert [s["start"] for s in both["sweeps"]][:2] == [0, 0]
+
+
 @pytest.mark.parametrize(
     "object_set, name, match",
     [
@@ -191,12 +228,13 @@ def test_contact_model_reaches_the_known_model_planners(tmp_path, box):
 
     weak = _plain_model(tmp_path, vacuum_force_n=0.5)
     grasps = SuctionGrasps.from_arrays([[0.0, 0.0, TOP]], [DOWN])
-    obs = types.SimpleNamespace(object_model=box, T_world_object=np.eye(4))
+    light = box.with_mass(0.2)  # the calibrated V (6 N) holds 0.2 kg, not the 1 kg box
+    obs = types.SimpleNamespace(object_model=light, T_world_object=np.eye(4))
     default = planners.create("robust_wrench_resistance")
     weak_rwr = planners.create("robust_wrench_resistance", contact_model=str(weak))
     q_default, _ = default._score_object(obs, grasps)
     q_weak, _ = weak_rwr._score_object(obs, grasps)
-    assert q_default[0] > 0.5 and q_weak[0] == 0.0  # 0.5 N of vacuum cannot hold 1 kg
+    assert q_default[0] > 0.5 and q_weak[0] == 0.0  # 0.5 N of vacuum cannot hold 0.2 kg
     wr = planners.create("wrench_resistance", contact_model=str(weak))
     assert wr._score_object(obs, grasps)[0][0] == 0.0
     assert wr._cup().vacuum_force_n == 0.5

@@ -413,7 +413,12 @@ def test_wrench_resistance_top_centre_holds_edges_do_not_and_ties_prefer_low_str
 def test_robust_wrench_resistance_prefers_the_box_centre(box_obs, sphere_obs):
     # The paper's cup: the edge and centre numbers below are derived from its constants.
     p = planners.create(
-        "robust_wrench_resistance", num_candidates=300, cup=SuctionCup.paper(), num_samples=10
+        "robust_wrench_resistance",
+        num_candidates=300,
+        cup=SuctionCup.paper(),
+        perturbations=Perturbations.paper(),
+        mass_kg=1.0,
+        num_samples=10,
     )
     plan = p.plan(box_obs, rng=8)
     q = plan.candidates.qualities
@@ -543,11 +548,12 @@ def test_wrench_planners_can_hold_the_objects_own_mass(box_obs):
             "robust_wrench_resistance", cup=paper, perturbations=pert, **kw
         ).score(light, off)[0]
 
-    assert wr() == 0.0  # 1 kg
+    assert wr(mass_kg=1.0) == 0.0  # the authors' 1 kg
+    assert wr() == 1.0  # the default: the object's own mass (the calibrated target)
     assert wr(mass_kg="object") == 1.0
     assert wr(mass_kg=0.1) == 1.0
-    rwr_1kg, rwr_own = rwr(), rwr(mass_kg="object")
-    assert rwr_1kg == 0.0 and rwr_own >= 0.5
+    rwr_1kg, rwr_own = rwr(mass_kg=1.0), rwr()
+    assert rwr_1kg <= 0.1 and rwr_own >= 0.5  # 1 kg: (almost) never held
     with pytest.raises(ValueError, match="object"):
         planners.create("wrench_resistance", mass_kg="heavy")
 

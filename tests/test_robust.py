@@ -133,7 +133,7 @@ def test_paper_perturbations_and_zero_acceleration_draw_the_same_numbers(box, cu
     b = compute_robustness(box, g, cup, 20, np.random.default_rng(5), same)
     np.testing.assert_array_equal(a.quality, b.quality)
     assert Perturbations.paper().lateral_accel_m_s2 == 0.0
-    assert Perturbations().lateral_accel_m_s2 > 0  # calibrated (suctionkit.cup.CALIBRATION_RUN)
+    assert Perturbations.paper().friction_mean == 0.5  # the calibrated default is 0.9
 
 
 def test_edge_grasp_is_not_robust_and_rows_do_not_mix(box, cup):

@@ -245,7 +245,7 @@ def test_tilt_at_which_a_spring_first_exceeds_the_limit(box, cup):
 
 def test_taller_cup_tolerates_more_tilt(box):
     # Same closed form with h = 4 r: tan theta = (sqrt(1.21 * 17 r^2 - r^2) - 4 r) / r -> 23.0 deg.
-    cup = SuctionCup(height_m=0.03)
+    cup = SuctionCup.paper(height_m=0.03)  # the 10 % stretch limit of the closed form
     p = [0.0, 0.0, TOP]
     ok = compute_seal(
         box,

@@ -116,8 +116,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=_target_mass,
         default=None,
         metavar="KG|object",
-        help="mass of the target wrench: kilograms (default 1, the authors') or "
-        "'object' (each object's own)",
+        help="mass of the target wrench: kilograms (the authors' 1) or 'object' "
+        "(each object's own; the default, the calibrated contact model's)",
     )
     gen.add_argument(
         "--threshold",

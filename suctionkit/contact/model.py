@@ -21,7 +21,7 @@ import json
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
-from suctionkit.constants import TARGET_MASS_KG
+from suctionkit.constants import DEFAULT_TARGET_MASS
 from suctionkit.contact.robust import Perturbations
 from suctionkit.cup import SuctionCup
 from suctionkit.errors import ConfigError
@@ -41,15 +41,18 @@ class ContactModel:
     perturbations : Perturbations
         Standard deviations of the robust metric's perturbations and the friction distribution.
     mass_kg : float or "object"
-        Mass whose weight is the target wrench; ``"object"`` is each object's own mass.
+        Mass whose weight is the target wrench; ``"object"`` (the calibrated default,
+        :data:`suctionkit.constants.DEFAULT_TARGET_MASS`) is each object's own mass.
     num_samples : int
-        J, perturbed samples per grasp.
+        J, perturbed samples per grasp (20, the calibration's best point; the authors' 10).
+
+    The defaults are the calibrated model (:data:`suctionkit.cup.CALIBRATION_RUN`).
     """
 
     cup: SuctionCup = field(default_factory=SuctionCup)
     perturbations: Perturbations = field(default_factory=Perturbations)
-    mass_kg: float | str = TARGET_MASS_KG
-    num_samples: int = 10
+    mass_kg: float | str = DEFAULT_TARGET_MASS
+    num_samples: int = 20
 
     def __post_init__(self) -> None:
         if not isinstance(self.cup, SuctionCup):

@@ -41,42 +41,41 @@ class Perturbations:
 
     The paper writes them as ``N(0, s I)``; they are read as standard deviations, as the
     authors' code names them ``sigma`` (as variances, 0.001 would move the grasp point by 3 cm,
-    twice the cup's diameter). The grasp and object translations and rotations are half the
-    paper's values (Appendix V-A: 1 mm and 0.1 rad) and the held object is accelerated
-    sideways by 6 m/s^2: both calibrated (:data:`suctionkit.cup.CALIBRATION_RUN`, the highest
-    AP on the judge's executed validation grasps). :meth:`paper` gives the paper's values.
+    twice the cup's diameter). The pose perturbations are the paper's (Appendix V-A); the
+    friction mean and the sideways acceleration were calibrated
+    (:data:`suctionkit.cup.CALIBRATION_RUN`, the highest AP on the judge's executed validation
+    grasps). :meth:`paper` gives the paper's values.
     """
 
-    grasp_point_m: float = 5e-4
-    """Translation of the grasp point, per axis (calibrated; paper 1 mm)."""
-    grasp_rotation_rad: float = 0.05
-    """Rotation of the approach direction, per axis of the rotation vector (Lie algebra;
-    calibrated, paper 0.1 rad)."""
-    object_translation_m: float = 5e-4
-    """Translation of the object pose, per axis (calibrated; paper 1 mm)."""
-    object_rotation_rad: float = 0.05
+    grasp_point_m: float = 1e-3
+    """Translation of the grasp point, per axis (the paper's; the calibration kept it)."""
+    grasp_rotation_rad: float = 0.1
+    """Rotation of the approach direction, per axis of the rotation vector (Lie algebra)."""
+    object_translation_m: float = 1e-3
+    """Translation of the object pose, per axis."""
+    object_rotation_rad: float = 0.1
     """Rotation of the object pose about its centre of mass, per axis of the rotation vector;
-    it moves the grasp relative to the object and turns the gravity direction (calibrated;
-    paper 0.1 rad)."""
+    it moves the grasp relative to the object and turns the gravity direction."""
     center_of_mass_m: float = 2.5e-3
     """Displacement of the centre of mass, per axis."""
-    friction_mean: float = 0.5
-    """Mean of the friction coefficient's Gaussian (truncated to ``friction_range``)."""
+    friction_mean: float = 0.9
+    """Mean of the friction coefficient's Gaussian (truncated to ``friction_range``): 0.9
+    (calibrated, flat from 0.7 up; the paper's 0.5)."""
     friction_std: float = 0.1
     """Standard deviation of the friction coefficient's Gaussian before truncation."""
     friction_range: tuple[float, float] = (0.0, 1.0)
     """Truncation interval of the friction coefficient."""
     wrench_force_n: float = 0.01
     """Gaussian noise added to the target force, per axis (paper: N(0, 0.01 I))."""
-    lateral_accel_m_s2: float = 6.0
+    lateral_accel_m_s2: float = 0.0
     """Horizontal acceleration of the held object (the robot moving it away), applied at the
     centre of mass in a uniformly random horizontal direction per sample: the target force
     becomes ``m (g + a)`` with ``|a| = lateral_accel_m_s2`` perpendicular to gravity. Its
     torque about the contact grows with the height of the centre of mass below the cup, which
-    gravity alone never loads (a tall object grasped on top). Calibrated at 6 m/s^2 (twice the
-    judge's 3 m/s^2 transport acceleration, whose start is a jerk); 0 is the paper's wrench
-    (gravity alone) and draws no random numbers, so results at 0 are the paper's model bit for
-    bit."""
+    gravity alone never loads (a tall object grasped on top). 0, gravity alone, is the paper's
+    and the calibration's choice (with the object's own mass as the target it ranks the
+    validation grasps best; with the authors' 1 kg target the calibration chose 6 m/s^2,
+    docs/calibration.md); at 0 no random numbers are drawn."""
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -93,12 +92,14 @@ class Perturbations:
 
     @classmethod
     def paper(cls, **changes) -> Perturbations:
-        """The paper's values (Appendix V-A): 1 mm and 0.1 rad, gravity alone."""
+        """The paper's values (Appendix V-A): 1 mm and 0.1 rad, friction N(0.5, 0.1), gravity
+        alone."""
         values = {
             "grasp_point_m": 1e-3,
             "grasp_rotation_rad": 0.1,
             "object_translation_m": 1e-3,
             "object_rotation_rad": 0.1,
+            "friction_mean": 0.5,
             "lateral_accel_m_s2": 0.0,
         }
         return cls(**{**values, **changes})

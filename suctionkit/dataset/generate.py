@@ -41,7 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from suctionkit.config import ConfigMixin
-from suctionkit.constants import TARGET_MASS_KG
+from suctionkit.constants import DEFAULT_TARGET_MASS
 from suctionkit.dataset.layout import (
     CONFIG_NAME,
     DEFAULT_DATAPOINTS_PER_FILE,
@@ -138,8 +138,9 @@ class DatasetConfig(ConfigMixin):
         --objects 12``, 3,000 grasps on seed-2 validation objects,
         ``docs/results/label_repeatability.json``); 25 keeps generation near 2,000 datapoints/s.
     target_mass_kg : float or "object"
-        Mass whose weight is the target wrench (authors' code: 1 kg); ``"object"``: each
-        object's own mass.
+        Mass whose weight is the target wrench: ``"object"`` (default), each object's own mass,
+        the calibrated contact model's target (``suctionkit.constants.DEFAULT_TARGET_MASS``);
+        the authors' code uses 1 kg.
     max_approach_angle_deg : float
         Largest angle between approach and optical axis of a datapoint; the image planners sample
         candidates within the same limit.
@@ -206,7 +207,7 @@ class DatasetConfig(ConfigMixin):
     stable_poses: int = 5
     images_per_pose: int = 5
     num_robust_samples: int = DEFAULT_NUM_ROBUST_SAMPLES
-    target_mass_kg: float = TARGET_MASS_KG
+    target_mass_kg: float | str = DEFAULT_TARGET_MASS
     max_approach_angle_deg: float = 30.0
     occlusion_tolerance_m: float = 0.003
     margin_px: int = 8
@@ -303,7 +304,7 @@ class DatasetConfig(ConfigMixin):
                 name
                 for name, default in (
                     ("num_robust_samples", DEFAULT_NUM_ROBUST_SAMPLES),
-                    ("target_mass_kg", TARGET_MASS_KG),
+                    ("target_mass_kg", DEFAULT_TARGET_MASS),
                 )
                 if getattr(self, name) != default
             ]

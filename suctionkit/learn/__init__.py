@@ -54,6 +54,7 @@ SHIPPED_MODELS = (
     "gqcnn-dn3-image",
     "gqcnn-dn3-centroid",
     "gqcnn-dn3-centroid-soft",
+    "gqcnn-dn3-centroid-lateral",
     "gqcnn-heap",
 )
 """``gqcnn-dn3``: trained on the ``dexnet3`` preset (training objects); ``gqcnn-adv``: on
@@ -61,7 +62,9 @@ adversarial-like generated objects only (the paper's ablation); ``gqcnn-dn3-imag
 ``dexnet3-image`` preset (the same objects, grasps drawn from the images as the policy draws
 them); ``gqcnn-dn3-centroid``: architecture ``gqcnn-cpu-of-c`` (with the distance to the visible
 centroid as a pose input) on the same preset; ``gqcnn-dn3-centroid-soft`` (``gqcnn``'s): the
-same with the robustness target; ``gqcnn-heap``: ``gqcnn-dn3`` fine-tuned on ``dexnet4-heap``."""
+same with the robustness target; ``gqcnn-dn3-centroid-lateral``: the same again on the labels
+of the second calibration (docs/calibration.md); ``gqcnn-heap``: ``gqcnn-dn3`` fine-tuned on
+``dexnet4-heap``."""
 
 
 def shipped_model_path(name: str) -> Path:
