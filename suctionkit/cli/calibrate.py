@@ -1,14 +1,15 @@
 """``suctionkit calibrate``: fit the contact model's parameters to executed grasps.
 
 The paper's calibration step: for every grid point of the contact model (cone height, spring
-stretch limit, vacuum force V, kappa, torque scaling, friction mean, perturbation scale, target
-mass, and J as a cost-accuracy trade) recompute the robust wrench resistance Q of every executed
+stretch limit, vacuum force V, kappa, torque scaling, friction mean, perturbation scale, sideways
+acceleration, target mass, and J as a cost-accuracy trade; coordinate descent from the paper's
+constants and from the judge's physical load) recompute the robust wrench resistance Q of every executed
 grasp and keep the parameters whose Q ranks the outcomes best (average precision). The trials
 are ``trials.jsonl`` files of ``suctionkit evaluate --protocol known-random`` (or known-best) on
 VALIDATION objects, or a robot's log in the same schema (docs/calibration.md). Test-set objects
 are refused. Writes ``calibration.json`` (best and paper parameters with their AP, the whole
 grid, the trials used, the command) and ``calibration.png`` (AP over each parameter) to --out.
-Measured on the project's 2-core machine: 1,345 trials of 90 objects, 47 grid points in 47 s
+Measured on the project's 2-core machine: 1,345 trials of 90 objects, 153 grid points in 62 s
 (docs/calibration.md).
 """
 
@@ -128,7 +129,8 @@ def run(args: argparse.Namespace) -> int:
 
         def progress(entry) -> None:
             name = entry["varied"]
-            label = f"{name}={entry['parameters'][name]}" if name else "paper constants"
+            start = ("paper constants", "physical start")[min(entry.get("start", 0), 1)]
+            label = f"{name}={entry['parameters'][name]}" if name else start
             print(
                 f"  {label}: fit AP {entry['fit']['ap']:.3f}, "
                 f"held-out AP {entry['heldout']['ap'] or 0:.3f}, {entry['seconds']:.1f} s",
