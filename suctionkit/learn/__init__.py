@@ -55,6 +55,7 @@ SHIPPED_MODELS = (
     "gqcnn-dn3-centroid",
     "gqcnn-dn3-centroid-soft",
     "gqcnn-dn3-centroid-lateral",
+    "gqcnn-dn3-centroid-physical",
     "gqcnn-heap",
 )
 """``gqcnn-dn3``: trained on the ``dexnet3`` preset (training objects); ``gqcnn-adv``: on
@@ -63,7 +64,8 @@ adversarial-like generated objects only (the paper's ablation); ``gqcnn-dn3-imag
 them); ``gqcnn-dn3-centroid``: architecture ``gqcnn-cpu-of-c`` (with the distance to the visible
 centroid as a pose input) on the same preset; ``gqcnn-dn3-centroid-soft`` (``gqcnn``'s): the
 same with the robustness target; ``gqcnn-dn3-centroid-lateral``: the same again on the labels
-of the second calibration (docs/calibration.md); ``gqcnn-heap``: ``gqcnn-dn3`` fine-tuned on
+of the second calibration (docs/calibration.md); ``gqcnn-dn3-centroid-physical``: the same on
+the labels of the shipped contact model (the two-start calibration); ``gqcnn-heap``: ``gqcnn-dn3`` fine-tuned on
 ``dexnet4-heap``."""
 
 
