@@ -300,19 +300,20 @@ class GQCNNPlanner(LearnedPlanner):
     """Learned: the paper's GQ-CNN policy, the cross-entropy method (paper VI), on the
     project's best shipped network.
 
-    ``weights=None`` is ``gqcnn-dn3-centroid-soft``: architecture ``gqcnn-cpu-of-c`` (the
+    ``weights=None`` is ``gqcnn-dn3-centroid-lateral``: architecture ``gqcnn-cpu-of-c`` (the
     paper's image and pose streams plus the grasp's distance to the centroid of the object's
-    visible points), trained on the ``dexnet3-image`` preset (image-drawn grasps, calibrated
-    labels) with the robustness target (``suctionkit train --target robustness``). It was chosen
-    over the paper's network (``gqcnn_paper``) and the binary-target centroid network
-    (``gqcnn_centroid``) on validation objects of the training families (seed 2), never on the
-    test set: ``docs/results/validation_gqcnn_choice.json``.
+    visible points), trained on the ``dexnet3-image`` preset (image-drawn grasps) labelled by the
+    second calibration's contact model, with the robustness target (``suctionkit train --target
+    robustness``). It was chosen over the paper's network (``gqcnn_paper``), the binary-target
+    centroid network (``gqcnn_centroid``), the same network on the first calibration's labels
+    and on the shipped contact model's, on validation objects of the training families (seed 2),
+    never on the test set: ``docs/results/validation_gqcnn_choice.json``.
 
     Parameters
     ----------
     weights : path, optional
-        Checkpoint (``NAME.safetensors`` with ``NAME.json``); None: the shipped
-        ``gqcnn-dn3-centroid-soft``.
+        Checkpoint (``NAME.safetensors`` with ``NAME.json``) or a shipped model's name; None:
+        the shipped ``gqcnn-dn3-centroid-lateral``.
     num_seed_samples : int
         Seed grasps (authors: 250).
     num_gmm_samples : int

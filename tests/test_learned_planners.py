@@ -239,6 +239,7 @@ def _bundled_names() -> set[str]:
         "gqcnn-dn3-centroid",
         "gqcnn-dn3-centroid-soft",
         "gqcnn-dn3-centroid-lateral",
+        "gqcnn-dn3-centroid-physical",
         "gqcnn-heap",
     ],
 )
@@ -257,15 +258,19 @@ def test_shipped_models_load_and_their_cards_are_consistent(name):
     )
     training = card["training"]
     assert training["command"].startswith("suctionkit train --dataset")
-    assert training["preset"] == {
-        "gqcnn-dn3": "dexnet3",
-        "gqcnn-adv": "dexnet3-adv",
-        "gqcnn-dn3-image": "dexnet3-image",
-        "gqcnn-dn3-centroid": "dexnet3-image",
-        "gqcnn-dn3-centroid-soft": "dexnet3-image",
-        "gqcnn-dn3-centroid-lateral": "dexnet3-image",
-        "gqcnn-heap": "dexnet4-heap",
-    }[name]
+    assert (
+        training["preset"]
+        == {
+            "gqcnn-dn3": "dexnet3",
+            "gqcnn-adv": "dexnet3-adv",
+            "gqcnn-dn3-image": "dexnet3-image",
+            "gqcnn-dn3-centroid": "dexnet3-image",
+            "gqcnn-dn3-centroid-soft": "dexnet3-image",
+            "gqcnn-dn3-centroid-lateral": "dexnet3-image",
+            "gqcnn-dn3-centroid-physical": "dexnet3-image",
+            "gqcnn-heap": "dexnet4-heap",
+        }[name]
+    )
     assert training["dataset_card"].startswith("# Dex-Net 3.0 suction dataset")
     assert isinstance(training["seed"], int)
     for metric in ("val_accuracy", "val_ap"):
@@ -276,7 +281,7 @@ def test_shipped_models_load_and_their_cards_are_consistent(name):
     # threshold 0.3 (docs/dataset.md), on objects of the training families only.
     # gqcnn's network fits the label's sample mean (train --target robustness), the rest the
     # binary label.
-    soft = ("gqcnn-dn3-centroid-soft", "gqcnn-dn3-centroid-lateral")
+    soft = ("gqcnn-dn3-centroid-soft", "gqcnn-dn3-centroid-lateral", "gqcnn-dn3-centroid-physical")
     target = "robustness" if name in soft else "binary"
     assert card["label"].get("target", "binary") == target
     assert card["label"]["threshold"] == 0.3

@@ -1,16 +1,16 @@
 """``suctionkit calibrate``: fit the contact model's parameters to executed grasps.
 
 The paper's calibration step: for every grid point of the contact model (cone height, spring
-stretch limit, vacuum force V, kappa, torque scaling, friction mean, perturbation scale, sideways
-acceleration, target mass, and J as a cost-accuracy trade; coordinate descent from the paper's
-constants and from the judge's physical load) recompute the robust wrench resistance Q of every executed
-grasp and keep the parameters whose Q ranks the outcomes best (average precision). The trials
-are ``trials.jsonl`` files of ``suctionkit evaluate --protocol known-random`` (or known-best) on
-VALIDATION objects, or a robot's log in the same schema (docs/calibration.md). Test-set objects
-are refused. Writes ``calibration.json`` (best and paper parameters with their AP, the whole
-grid, the trials used, the command) and ``calibration.png`` (AP over each parameter) to --out.
-Measured on the project's 2-core machine: 1,345 trials of 90 objects, 153 grid points in 62 s
-(docs/calibration.md).
+stretch limit, vacuum force V, kappa, torque scaling, friction mean, perturbation scale,
+sideways acceleration, target mass, and J as a cost-accuracy trade; coordinate descent from the
+paper's constants and from the judge's physical load) recompute the robust wrench resistance Q
+of every executed grasp and keep the parameters whose Q ranks the outcomes best (average
+precision). The trials are ``trials.jsonl`` files of ``suctionkit evaluate --protocol
+known-random`` (or known-best) on VALIDATION objects, or a robot's log in the same schema
+(docs/calibration.md). Test-set objects are refused. Writes ``calibration.json`` (best and
+paper parameters with their AP, the whole grid, the trials used, the command) and
+``calibration.png`` (AP over each parameter) to --out. Measured on the project's 2-core
+machine: 1,345 trials of 90 objects, 153 grid points in 62 s (docs/calibration.md).
 """
 
 from __future__ import annotations

@@ -65,8 +65,8 @@ them); ``gqcnn-dn3-centroid``: architecture ``gqcnn-cpu-of-c`` (with the distanc
 centroid as a pose input) on the same preset; ``gqcnn-dn3-centroid-soft`` (``gqcnn``'s): the
 same with the robustness target; ``gqcnn-dn3-centroid-lateral``: the same again on the labels
 of the second calibration (docs/calibration.md); ``gqcnn-dn3-centroid-physical``: the same on
-the labels of the shipped contact model (the two-start calibration); ``gqcnn-heap``: ``gqcnn-dn3`` fine-tuned on
-``dexnet4-heap``."""
+the labels of the shipped contact model (the two-start calibration); ``gqcnn-heap``:
+``gqcnn-dn3`` fine-tuned on ``dexnet4-heap``."""
 
 
 def shipped_model_path(name: str) -> Path:
