@@ -6,7 +6,8 @@ label that is mostly binomial noise disagrees with itself: the table gives the b
 agreement between the two draws (``seal and RWR > threshold``) over all grasps and over the
 grasps that either draw labels positive (the rare class, where label noise hurts training), the
 standard deviation of the RWR difference, and the CPU time per grasp, so J can be chosen as a
-cost-accuracy trade::
+cost-accuracy trade. The labels are the shipped contact model's (``ContactModel()``: its cup,
+perturbations and target mass)::
 
     python scripts/label_repeatability.py --json docs/results/label_repeatability.json
 """
@@ -24,6 +25,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from suctionkit.contact.model import ContactModel  # noqa: E402
 from suctionkit.contact.robust import compute_robustness  # noqa: E402
 from suctionkit.contact.sampling import sample_surface_grasps  # noqa: E402
 from suctionkit.dataset.generate import LABEL_THRESHOLD  # noqa: E402
@@ -42,6 +44,7 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         _, objects = generate_objects(Path(tmp), seed=2, count=args.objects)
     rows = []
+    model = ContactModel()  # the shipped (calibrated) contact model; J is varied below
     for j in values:
         agree, diffs, ambiguous, seconds, n, either = 0, [], 0, 0.0, 0, 0
         for k, obj in enumerate(objects.values()):
@@ -51,8 +54,8 @@ def main(argv=None) -> int:
             for stream in (0, 1):
                 t0 = time.process_time()
                 result = compute_robustness(
-                    obj, grasps, num_samples=j, rng=np.random.default_rng([k, j, stream]),
-                    T_world_object=pose,
+                    obj, grasps, model.cup, j, np.random.default_rng([k, j, stream]),
+                    model.perturbations, pose, mass_kg=model.target_mass_kg(obj),
                 )  # fmt: skip
                 seconds += time.process_time() - t0
                 sealed = result.nominal_sealed & result.valid

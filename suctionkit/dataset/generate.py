@@ -132,11 +132,13 @@ class DatasetConfig(ConfigMixin):
         Rendered images per stable pose (K).
     num_robust_samples : int
         J perturbed samples per grasp for the robust wrench resistance. 25, not the authors'
-        10: with the calibrated cup, two independent draws of the label disagree on 17.5 % of
-        the grasps either labels positive at J = 10, 11.6 % at 25 and 8.9 % at 50, for 0.15,
-        0.33 and 0.65 ms per grasp (``python scripts/label_repeatability.py --samples 10,25,50
-        --objects 12``, 3,000 grasps on seed-2 validation objects,
-        ``docs/results/label_repeatability.json``); 25 keeps generation near 2,000 datapoints/s.
+        10: with the shipped contact model and the 0.3 threshold, two independent draws of the
+        label disagree on 8.9 % of the grasps either labels positive at J = 10, 5.5 % at 25 and
+        5.2 % at 50, for 0.15, 0.35 and 0.68 ms per grasp (``python
+        scripts/label_repeatability.py --samples 10,25,50 --objects 12 --threshold 0.3``, 3,000
+        grasps on seed-2 validation objects, ``docs/results/label_repeatability.json``; with the
+        first calibration's model at 0.2 it was 17.5, 11.6 and 8.9 %); 25 keeps generation above
+        2,000 datapoints/s (2,179 for ``dexnet3-image``, README).
     target_mass_kg : float or "object"
         Mass whose weight is the target wrench: ``"object"`` (default), each object's own mass,
         the calibrated contact model's target (``suctionkit.constants.DEFAULT_TARGET_MASS``);
