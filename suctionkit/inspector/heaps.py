@@ -385,7 +385,7 @@ def load_bin_run(folder: str | Path, backend=None) -> BinRun:
     folder = Path(folder)
     path = folder / TRIALS_FILE
     if not path.is_file():
-        raise ConfigError(f"--results {str(folder)!r}: no {TRIALS_FILE} in that folder")
+        raise ConfigError(f"--run/--results {str(folder)!r}: no {TRIALS_FILE} in that folder")
     records = load_trial_records(path)
     picks = [
         BinPick(i, str(r["planner"]), int(r["bin"]), int(r["pick"]), r)
@@ -395,20 +395,20 @@ def load_bin_run(folder: str | Path, backend=None) -> BinRun:
     if not picks:
         protocols = sorted({str(r.get("protocol")) for r in records})
         raise ConfigError(
-            f"--results {str(folder)!r}: {TRIALS_FILE} holds no bin-protocol records "
+            f"--run/--results {str(folder)!r}: {TRIALS_FILE} holds no bin-protocol records "
             f"({len(records)} records, protocols {protocols}); make one with `suctionkit "
             "evaluate --protocol bin`"
         )
     config_path = folder / CONFIG_FILE
     if not config_path.is_file():
         raise ConfigError(
-            f"--results {str(folder)!r}: no {CONFIG_FILE}; the heaps cannot be rebuilt without "
-            "the run's seed, bin and sensor"
+            f"--run/--results {str(folder)!r}: no {CONFIG_FILE}; the heaps cannot be rebuilt "
+            "without the run's seed, bin and sensor"
         )
     try:
         config = EvaluationConfig.load_json(config_path)
     except (ValueError, OSError) as exc:
         raise ConfigError(
-            f"--results {str(folder)!r}: {CONFIG_FILE} not understood: {exc}"
+            f"--run/--results {str(folder)!r}: {CONFIG_FILE} not understood: {exc}"
         ) from exc
     return BinRun(folder, config, picks, backend)

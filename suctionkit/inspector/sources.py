@@ -147,15 +147,17 @@ def load_run(run_dir: str | Path) -> tuple[dict, list[TrialRecord]]:
     run_dir = Path(run_dir)
     path = run_dir / TRIALS_FILE
     if not path.is_file():
-        raise ConfigError(f"--run {str(run_dir)!r}: no {TRIALS_FILE} in that folder")
+        raise ConfigError(f"--run/--results {str(run_dir)!r}: no {TRIALS_FILE} in that folder")
     records = load_trial_records(path)
     if not records:
-        raise ConfigError(f"--run {str(run_dir)!r}: {TRIALS_FILE} holds no trials")
+        raise ConfigError(f"--run/--results {str(run_dir)!r}: {TRIALS_FILE} holds no trials")
     config_path = run_dir / CONFIG_FILE
     try:
         config = json.loads(config_path.read_text()) if config_path.is_file() else {}
     except json.JSONDecodeError as exc:
-        raise ConfigError(f"--run {str(run_dir)!r}: {CONFIG_FILE} is not JSON ({exc})") from exc
+        raise ConfigError(
+            f"--run/--results {str(run_dir)!r}: {CONFIG_FILE} is not JSON ({exc})"
+        ) from exc
     return config, [TrialRecord.from_dict(r, i) for i, r in enumerate(records)]
 
 
