@@ -21,6 +21,7 @@ from planners.learned import (  # noqa: E402
     load_planner_model,
 )
 from planners.testing import check_planner, create_test_observation  # noqa: E402
+from suctionkit.learn import SHIPPED_MODELS  # noqa: E402
 
 torch.set_num_threads(1)
 
@@ -230,19 +231,7 @@ def _bundled_names() -> set[str]:
     return {e["name"] for e in json.loads((root / MANIFEST_NAME).read_text())["objects"]}
 
 
-@pytest.mark.parametrize(
-    "name",
-    [
-        "gqcnn-dn3",
-        "gqcnn-adv",
-        "gqcnn-dn3-image",
-        "gqcnn-dn3-centroid",
-        "gqcnn-dn3-centroid-soft",
-        "gqcnn-dn3-centroid-lateral",
-        "gqcnn-dn3-centroid-physical",
-        "gqcnn-heap",
-    ],
-)
+@pytest.mark.parametrize("name", SHIPPED_MODELS)
 def test_shipped_models_load_and_their_cards_are_consistent(name):
     """Every shipped card: architecture, preset, metrics, label threshold; the retrained ones
     also say how their noise was applied and list no twin of a bundled test object."""
