@@ -62,11 +62,11 @@ SHIPPED_MODELS = (
 adversarial-like generated objects only (the paper's ablation); ``gqcnn-dn3-image``: on the
 ``dexnet3-image`` preset (the same objects, grasps drawn from the images as the policy draws
 them); ``gqcnn-dn3-centroid``: architecture ``gqcnn-cpu-of-c`` (with the distance to the visible
-centroid as a pose input) on the same preset; ``gqcnn-dn3-centroid-soft`` (``gqcnn``'s): the
-same with the robustness target; ``gqcnn-dn3-centroid-lateral``: the same again on the labels
-of the second calibration (docs/calibration.md); ``gqcnn-dn3-centroid-physical``: the same on
-the labels of the shipped contact model (the two-start calibration); ``gqcnn-heap``:
-``gqcnn-dn3`` fine-tuned on ``dexnet4-heap``."""
+centroid as a pose input) on the same preset; ``gqcnn-dn3-centroid-soft``: the same with the
+robustness target; ``gqcnn-dn3-centroid-lateral`` (``gqcnn``'s): the same again on the labels of
+the second calibration (docs/calibration.md); ``gqcnn-dn3-centroid-physical``: the same on the
+labels of the shipped contact model (the two-start calibration); ``gqcnn-heap``: ``gqcnn-dn3``
+fine-tuned on ``dexnet4-heap``."""
 
 
 def shipped_model_path(name: str) -> Path:
