@@ -567,17 +567,17 @@ class Inspector:
             self.gui_radius.on_update(lambda _: self._locked(self._on_radius))
         with gui.add_folder("Depth image (planner input)"):
             self.gui_depth = gui.add_image(np.zeros((48, 64, 3), np.uint8), format="jpeg")
-        self._show_boxes = {}
         with gui.add_folder("Show", expand_by_default=False):
-            for label, node in (
-                ("point cloud", "/cloud"),
-                ("object mesh", "/object"),
-                ("candidates", "/candidates"),
-                ("camera", "/camera"),
-            ):
-                box = gui.add_checkbox(label, True)
-                box.on_update(lambda e, node=node: self._set_visible(node, e.target.value))
-                self._show_boxes[node] = box
+            self._show_boxes = add_show_checkboxes(
+                gui,
+                self.server,
+                (
+                    ("point cloud", "/cloud"),
+                    ("object mesh", "/object"),
+                    ("candidates", "/candidates"),
+                    ("camera", "/camera"),
+                ),
+            )
             self.gui_opacity = gui.add_slider(
                 "mesh opacity", min=0.1, max=1.0, step=0.05, initial_value=1.0,
                 hint="see candidates inside hollow objects",
@@ -593,16 +593,9 @@ class Inspector:
         if handle is not None:
             handle.opacity = None if opacity >= 1.0 else opacity
 
-    def _set_visible(self, name: str, visible: bool) -> None:
-        handle = self.server.scene.get_handle_by_name(name)
-        if handle is not None:
-            handle.visible = bool(visible)
-
     def _apply_visibility(self) -> None:
         """Re-apply the "Show" checkboxes to freshly drawn nodes."""
-        for node, box in self._show_boxes.items():
-            if not box.value:
-                self._set_visible(node, False)
+        apply_visibility(self.server, self._show_boxes)
 
     # ---------------------------------------------------------------------------- updates
     def _show_trial(self, index: int | None) -> None:
@@ -827,6 +820,31 @@ class Inspector:
             index = drawing.compute_nearest_to_ray(points, event.ray_origin, event.ray_direction)
             if index >= 0:
                 self.select(self.candidates.rank_of(index))
+
+
+def set_node_visible(server, name: str, visible: bool) -> None:
+    """Show or hide scene node ``name`` if it exists."""
+    handle = server.scene.get_handle_by_name(name)
+    if handle is not None:
+        handle.visible = bool(visible)
+
+
+def add_show_checkboxes(gui, server, nodes) -> dict:
+    """One checkbox per ``(label, node)`` (in the caller's "Show" folder), each showing or
+    hiding its node. Returns ``node -> checkbox``."""
+    boxes = {}
+    for label, node in nodes:
+        box = gui.add_checkbox(label, True)
+        box.on_update(lambda e, node=node: set_node_visible(server, node, e.target.value))
+        boxes[node] = box
+    return boxes
+
+
+def apply_visibility(server, boxes: dict) -> None:
+    """Re-apply unchecked "Show" boxes to freshly drawn nodes."""
+    for node, box in boxes.items():
+        if not box.value:
+            set_node_visible(server, node, False)
 
 
 def remove_node(server, name: str) -> None:

@@ -44,6 +44,8 @@ from suctionkit.inspector.app import (
     OBJECT_RGB,
     _fmt,
     _wxyz,
+    add_show_checkboxes,
+    apply_visibility,
     compute_candidates,
     create_server,
     draw_plan,
@@ -212,26 +214,21 @@ class BinInspector:
             self.gui_depth = gui.add_image(np.zeros((48, 64, 3), np.uint8), format="jpeg")
         with gui.add_folder("Segments"):
             self.gui_segments = gui.add_image(np.zeros((48, 64, 3), np.uint8), format="png")
-        self.gui_visible = {}
         with gui.add_folder("Show", expand_by_default=False):
-            for label, node in (
-                ("point cloud", "/cloud"),
-                ("object meshes", "/heap"),
-                ("candidates", "/candidates"),
-                ("camera", "/camera"),
-            ):
-                box = gui.add_checkbox(label, True)
-                box.on_update(lambda e, node=node: self._set_visible(node, e.target.value))
-                self.gui_visible[node] = box
+            self.gui_visible = add_show_checkboxes(
+                gui,
+                self.server,
+                (
+                    ("point cloud", "/cloud"),
+                    ("object meshes", "/heap"),
+                    ("candidates", "/candidates"),
+                    ("camera", "/camera"),
+                ),
+            )
 
     def _locked(self, fn, *args) -> None:
         with self._lock:
             fn(*args)
-
-    def _set_visible(self, name: str, visible: bool) -> None:
-        handle = self.server.scene.get_handle_by_name(name)
-        if handle is not None:
-            handle.visible = bool(visible)
 
     def _remove(self, name: str) -> None:
         remove_node(self.server, name)
@@ -370,6 +367,4 @@ class BinInspector:
         return labels[labels > 0]
 
     def _apply_visibility(self) -> None:
-        for node, box in self.gui_visible.items():
-            if not box.value:
-                self._set_visible(node, False)
+        apply_visibility(self.server, self.gui_visible)
