@@ -145,6 +145,21 @@ class LearnedContext:
             return self.centroid
         return self.cloud.compute_centroids_at(points_camera)
 
+    def compute_radii_at(self, points_camera: np.ndarray):
+        """The visible radius (m) of the object under each point (N,), or None without a
+        cloud."""
+        if self.cloud is None:
+            return None
+        return self.cloud.compute_radii_at(points_camera)
+
+    def compute_objects_at(self, points_camera: np.ndarray) -> dict:
+        """The object statistics pose inputs may read, under each point:
+        ``{"centroid": ..., "radius": ...}`` (see :func:`pose_inputs_of`)."""
+        return {
+            "centroid": self.compute_centroids_at(points_camera),
+            "radius": self.compute_radii_at(points_camera),
+        }
+
     @property
     def is_empty(self) -> bool:
         return self.ok is None or not self.ok.any()
@@ -179,19 +194,28 @@ def grasps_at_pixels(obs: Observation, ctx: LearnedContext, rows, cols) -> Sucti
     return SuctionGrasps(points, approaches, frame="camera", pixels=pixels)
 
 
-def pose_inputs_of(grasps: SuctionGrasps, pose_inputs=None, centroid=None) -> np.ndarray:
+def pose_inputs_of(
+    grasps: SuctionGrasps, pose_inputs=None, centroid=None, radius=None
+) -> np.ndarray:
     """The pose stream's inputs (N, K) float32 of camera-frame grasps (rounded, see
     :data:`POSE_DECIMALS`): gripper depth and approach angle, then, when the architecture asks
-    for it, ``centroid_distance_m`` to the visible centroid ``centroid`` (3,)."""
+    for them, ``centroid_distance_m`` to the visible centroid ``centroid`` ((3,) or (N, 3)) and
+    ``visible_radius_m``, the object's visible radius ``radius`` (scalar or (N,))."""
     from suctionkit.thumbnail import compute_pose_features
 
     columns = [compute_pose_features(grasps).astype(np.float64)]
+    n = len(grasps.points)
     for name in tuple(pose_inputs or ())[2:]:
-        if name != "centroid_distance_m":
+        if name == "centroid_distance_m":
+            if centroid is None:
+                raise ValueError(f"the {name} pose input needs the object's centroid")
+            columns.append(np.linalg.norm(grasps.points - centroid, axis=1)[:, None])
+        elif name == "visible_radius_m":
+            if radius is None:
+                raise ValueError(f"the {name} pose input needs the object's visible radius")
+            columns.append(np.broadcast_to(np.asarray(radius, np.float64), (n,))[:, None])
+        else:
             raise ValueError(f"unknown GQ-CNN pose input {name!r}")
-        if centroid is None:
-            raise ValueError("the centroid_distance_m pose input needs the object's centroid")
-        columns.append(np.linalg.norm(grasps.points - centroid, axis=1)[:, None])
     return np.round(np.concatenate(columns, axis=1), POSE_DECIMALS).astype(np.float32)
 
 
@@ -202,6 +226,7 @@ def network_inputs(
     out_px: int,
     pose_inputs=None,
     centroid=None,
+    radius=None,
 ):
     """Thumbnails (N, out, out) and pose inputs (N, K) of camera-frame grasps, from their
     projected pixels (rounded, see :data:`PIXEL_DECIMALS`); see :func:`pose_inputs_of`."""
@@ -210,7 +235,7 @@ def network_inputs(
     pixels = np.round(obs.intrinsics.project(grasps.points), PIXEL_DECIMALS)
     at = SuctionGrasps(grasps.points, grasps.approaches, "camera", pixels=pixels)
     thumbs = compute_thumbnails(obs.depth, at, crop_px=crop_px, out_px=out_px)
-    return thumbs, pose_inputs_of(at, pose_inputs, centroid)
+    return thumbs, pose_inputs_of(at, pose_inputs, centroid, radius)
 
 
 def standardize_features(features: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -284,7 +309,7 @@ class LearnedPlanner(Planner):
         spec = model.spec
         thumbs, poses = network_inputs(
             obs, camera, spec.crop_px, spec.input_px, spec.pose_inputs,
-            context.compute_centroids_at(camera.points),
+            **context.compute_objects_at(camera.points),
         )  # fmt: skip
         q = predict_qualities(model, thumbs, poses)
         return q, {}
@@ -398,7 +423,7 @@ class GQCNNPlanner(LearnedPlanner):
         for _ in range(int(self.num_iters)):
             thumbs, poses = network_inputs(
                 obs, grasps, spec.crop_px, spec.input_px, spec.pose_inputs,
-                context.compute_centroids_at(grasps.points),
+                **context.compute_objects_at(grasps.points),
             )  # fmt: skip
             q = predict_qualities(model, thumbs, poses)
             num_elite = max(1, int(np.ceil(self.gmm_refit_p * len(q))))
@@ -649,7 +674,9 @@ class FCGQCNNPlanner(LearnedPlanner):
         _, _, h, w = d.features.shape
         oi = np.clip(np.rint((i - half) / d.cell), 0, h - 1).astype(np.int64)
         oj = np.clip(np.rint((j - half) / d.cell), 0, w - 1).astype(np.int64)
-        poses = pose_inputs_of(at, fc.spec.pose_inputs, context.compute_centroids_at(camera.points))
+        poses = pose_inputs_of(
+            at, fc.spec.pose_inputs, **context.compute_objects_at(camera.points)
+        )
         with torch.inference_mode():
             f = d.features[torch.from_numpy(k), :, torch.from_numpy(oi), torch.from_numpy(oj)]
             q = fc.head(f, torch.from_numpy(poses)).double().numpy()

@@ -279,6 +279,11 @@ class ObjectCloud:
         each point.
     centroids : (n, 3) float64 or None
         Heaps only: the mean of each object's points (row ``k`` for label ``k + 1``).
+    radius : float
+        Root-mean-square distance of ``points`` to ``centroid`` (m; NaN when empty): how large
+        the object looks, the ``visible_radius_m`` GQ-CNN pose input.
+    radii : (n,) float64 or None
+        Heaps only: the same for each object's points about its own centroid.
     """
 
     mask: np.ndarray
@@ -287,10 +292,16 @@ class ObjectCloud:
     tree: object | None
     labels: np.ndarray | None = None
     centroids: np.ndarray | None = None
+    radius: float = float("nan")
+    radii: np.ndarray | None = None
 
     @property
     def is_empty(self) -> bool:
         return len(self.points) == 0
+
+    def _labels_at(self, points: np.ndarray) -> np.ndarray:
+        _, nearest = self.tree.query(np.asarray(points, dtype=np.float64).reshape(-1, 3))
+        return self.labels[nearest] - 1
 
     def compute_centroids_at(self, points: np.ndarray) -> np.ndarray:
         """(N, 3) centroid of the object each of ``points`` (N, 3), camera frame, lies on: the
@@ -298,8 +309,15 @@ class ObjectCloud:
         points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         if self.labels is None or self.is_empty:
             return np.broadcast_to(self.centroid, points.shape)
-        _, nearest = self.tree.query(points)
-        return self.centroids[self.labels[nearest] - 1]
+        return self.centroids[self._labels_at(points)]
+
+    def compute_radii_at(self, points: np.ndarray) -> np.ndarray:
+        """(N,) visible radius (:attr:`radius`) of the object each of ``points`` lies on, as
+        :meth:`compute_centroids_at` picks it."""
+        points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        if self.labels is None or self.is_empty:
+            return np.full(len(points), self.radius)
+        return self.radii[self._labels_at(points)]
 
 
 def compute_object_cloud(obs: Observation, rng: np.random.Generator | None = None) -> ObjectCloud:
@@ -312,6 +330,7 @@ def compute_object_cloud(obs: Observation, rng: np.random.Generator | None = Non
     from scipy.spatial import cKDTree
 
     from suctionkit.image import segment_object
+    from suctionkit.segmentation import compute_rms_radius, compute_segment_stats
 
     depth = obs.depth
     mask = obs.object_mask
@@ -327,14 +346,12 @@ def compute_object_cloud(obs: Observation, rng: np.random.Generator | None = Non
         if len(points) == 0:
             return ObjectCloud(segments > 0, points, np.full(3, np.nan), None)
         labels = segments[rows, cols]
-        n = int(labels.max())
-        counts = np.bincount(labels, minlength=n + 1)[1:].astype(np.float64)
-        centroids = np.stack(
-            [np.bincount(labels, points[:, k], minlength=n + 1)[1:] for k in range(3)], axis=1
-        ) / np.maximum(counts, 1.0)[:, None]
+        centroids, radii = compute_segment_stats(points, labels)
+        centroid = points.mean(axis=0)
         return ObjectCloud(
-            segments > 0, points, points.mean(axis=0), cKDTree(points), labels, centroids
-        )
+            segments > 0, points, centroid, cKDTree(points), labels, centroids,
+            compute_rms_radius(points, centroid), radii,
+        )  # fmt: skip
     if mask is None:
         try:
             mask = segment_object(depth, rng=np.random.default_rng(0) if rng is None else rng)
@@ -347,7 +364,10 @@ def compute_object_cloud(obs: Observation, rng: np.random.Generator | None = Non
     points = obs.intrinsics.deproject(pixels, depth.depth_m[rows, cols])
     if len(points) == 0:
         return ObjectCloud(mask, points.reshape(0, 3), np.full(3, np.nan), None)
-    return ObjectCloud(mask, points, points.mean(axis=0), cKDTree(points))
+    centroid = points.mean(axis=0)
+    return ObjectCloud(
+        mask, points, centroid, cKDTree(points), radius=compute_rms_radius(points, centroid)
+    )
 
 
 CROP_PAD_PX = 8

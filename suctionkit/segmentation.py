@@ -169,3 +169,23 @@ def segment_objects(
         labels[rest] = by_index[nearest[rest]]
     labels[~mask] = 0
     return labels
+
+
+def compute_rms_radius(points: np.ndarray, centroid: np.ndarray) -> float:
+    """Root-mean-square distance (m) of points (M, 3) to their centroid (3,); NaN when empty."""
+    if len(points) == 0:
+        return float("nan")
+    return float(np.sqrt(np.mean(np.sum((points - centroid) ** 2, axis=1))))
+
+
+def compute_segment_stats(points: np.ndarray, labels: np.ndarray):
+    """Per segment (labels ``1..n`` of (M,) ``points`` (M, 3)): centroids (n, 3) and RMS radii
+    (n,) about them; an empty segment gets the zero centroid and radius 0."""
+    n = int(labels.max())
+    counts = np.maximum(np.bincount(labels, minlength=n + 1)[1:].astype(np.float64), 1.0)
+    centroids = np.stack(
+        [np.bincount(labels, points[:, k], minlength=n + 1)[1:] for k in range(3)], axis=1
+    ) / counts[:, None]
+    d2 = np.sum((points - centroids[labels - 1]) ** 2, axis=1)
+    radii = np.sqrt(np.bincount(labels, d2, minlength=n + 1)[1:] / counts)
+    return centroids, radii

@@ -66,6 +66,13 @@ def test_tiny_end_to_end(tiny):
     distance = ds.load_field("centroid_distance_m")
     assert distance.shape == (ds.num_datapoints,) and distance.dtype == np.float32
     assert distance.min() >= 0 and distance.max() < 0.2 and np.median(distance) > 1e-3
+    # The visible radius: one value per image (one object), a few millimetres to centimetres.
+    radius = ds.load_field("visible_radius_m")
+    assert radius.shape == (ds.num_datapoints,) and radius.dtype == np.float32
+    assert 2e-3 < radius.min() and radius.max() < 0.15
+    image_of = ds.load_field("image_labels")
+    for k in np.unique(image_of):
+        assert np.ptp(radius[image_of == k]) == 0
     rwr = ds.load_field("robust_suction_wrench_resistance")
     seal = ds.load_field("seal").astype(bool)
     assert rwr.min() >= 0 and rwr.max() <= 1

@@ -133,6 +133,17 @@ def test_centroid_planner_on_a_two_box_heap_uses_the_centroid_of_the_box_under_i
     for i, q in enumerate(plan.candidates.points):  # each candidate: its own box
         j = int(np.argmin([abs(q[0] - x0) for _, (x0, _) in spec]))
         assert np.linalg.norm(got[i] - centroids[:3, j]) < 5e-3  # sides seen add a little
+    # Each box's visible radius: the RMS radius of its w x l top face, sqrt((w^2 + l^2) / 12).
+    radii = cloud.compute_radii_at(camera_points)
+    for i, q in enumerate(plan.candidates.points):
+        (ex, _) = spec[int(np.argmin([abs(q[0] - x0) for _, (x0, _) in spec]))]
+        assert radii[i] == pytest.approx(np.hypot(ex[0], ex[1]) / np.sqrt(12), rel=0.15)
+    # The dataset's fields for a heap are the planner's inputs, from the same segmentation.
+    from suctionkit.dataset.heap import compute_segment_stats_at
+
+    pixels = depth.intrinsics.project(camera_points)
+    c, r = compute_segment_stats_at(depth, depth.mask, obs.bin_mask, pixels)
+    assert np.allclose(c, got, atol=1e-9) and np.allclose(r, radii, atol=1e-9)
     # Without the heap flag the planner would aim at the centroid of both boxes together.
     single = planners.create("centroid").plan(Observation(depth), rng=0)
     assert single.quality < plan.quality

@@ -15,6 +15,7 @@ torch = pytest.importorskip("torch")
 pytest.importorskip("safetensors")
 
 from planners.learned import (  # noqa: E402
+    POSE_DECIMALS,
     FCGQCNNPlanner,
     GQCNNAdvPlanner,
     GQCNNPlanner,
@@ -109,6 +110,49 @@ def test_centroid_distance_input_is_the_distance_to_the_visible_centroid(
         .numpy()
     )
     assert not np.allclose(q, q2, atol=1e-4)
+
+
+@pytest.fixture(scope="module")
+def radius_weights(tmp_path_factory):
+    """A randomly initialised network with the centroid-distance and visible-radius inputs."""
+    from suctionkit.learn import GQCNN, save_model
+
+    torch.manual_seed(2)
+    model = GQCNN("gqcnn-cpu-of-cr")
+    model.set_normalization(0.5, 0.02, [0.5, 0.0, 0.03, 0.03], [0.05, 0.3, 0.02, 0.01])
+    path = tmp_path_factory.mktemp("weights") / "radius"
+    save_model(path, model)
+    return str(path)
+
+
+@pytest.mark.parametrize("cls", [GQCNNPlanner, FCGQCNNPlanner])
+def test_visible_radius_input_is_the_rms_radius_of_the_visible_points(cls, radius_weights, obs):
+    """With ``gqcnn-cpu-of-cr`` the fourth pose input is the RMS distance of the object's
+    deprojected pixels to their mean, the same for every grasp on one object; the planners'
+    qualities are the network's on exactly those inputs, and the radius changes them."""
+    from planners.pointcloud import compute_object_cloud
+    from suctionkit.thumbnail import compute_pose_features
+
+    plan = check_planner(cls(weights=radius_weights), obs)
+    model, card = load_planner_model(radius_weights)
+    assert card["input"]["pose_inputs"][-2:] == ["centroid_distance_m", "visible_radius_m"]
+    cloud = compute_object_cloud(obs)
+    radius = np.sqrt(np.mean(np.sum((cloud.points - cloud.points.mean(axis=0)) ** 2, axis=1)))
+    assert cloud.radius == pytest.approx(radius)
+    assert 0.005 < radius < 0.1  # a small object a few centimetres across
+    camera = obs.to_frame(plan.candidates, "camera")
+    distance = np.linalg.norm(camera.points - cloud.centroid, axis=1)
+
+    def predict(r):
+        columns = [compute_pose_features(camera), distance[:, None], np.full((len(camera), 1), r)]
+        poses = np.round(np.concatenate(columns, axis=1), POSE_DECIMALS).astype(np.float32)
+        thumbs = GQCNNPlanner(weights=radius_weights).thumbnails(obs, plan.candidates)
+        x = torch.from_numpy(thumbs).unsqueeze(1)
+        return model.predict(x, torch.from_numpy(poses)).double().numpy()
+
+    tol = 1e-5 if cls is GQCNNPlanner else 0.2  # the dense form's windows are approximate
+    assert np.allclose(predict(radius), plan.candidates.qualities, atol=tol)
+    assert not np.allclose(predict(radius), predict(radius + 0.05), atol=1e-4)
 
 
 def test_cem_keeps_the_authors_settings_and_is_deterministic(random_weights, obs):

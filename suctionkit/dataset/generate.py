@@ -72,10 +72,13 @@ FIELDS = (
     "image_labels",
     "grasp_labels",
     "centroid_distance_m",
+    "visible_radius_m",
 )
-"""Fields of every datapoint, in the order they are written. ``centroid_distance_m`` (ours, not
-the authors'): the distance from the grasp point to the centroid of the object's visible points
-in the same image (camera frame, from the image's depth), an optional GQ-CNN pose input."""
+"""Fields of every datapoint, in the order they are written. Two optional GQ-CNN pose inputs are
+ours, not the authors': ``centroid_distance_m``, the distance from the grasp point to the
+centroid of the object's visible points in the same image (camera frame, from the image's
+depth), and ``visible_radius_m``, the root-mean-square distance of those points to their
+centroid (how large the object looks, a cue to its mass)."""
 FIELD_DTYPES = {
     "depth_ims_tf_table": np.float32,
     "hand_poses": np.float32,
@@ -86,6 +89,7 @@ FIELD_DTYPES = {
     "image_labels": np.int32,
     "grasp_labels": np.int32,
     "centroid_distance_m": np.float32,
+    "visible_radius_m": np.float32,
 }
 LABEL_THRESHOLD = 0.2
 """Default binary label stored in a dataset: seal and robust wrench resistance > 0.2.
@@ -508,13 +512,18 @@ def project_along_approach(obj, grasps):
     return SuctionGrasps(points, grasps.approaches, grasps.frame, pixels=grasps.pixels)
 
 
-def compute_visible_centroid(image) -> np.ndarray:
-    """(3,) camera-frame centroid of the object's visible points: its mask's pixels with valid
-    depth, deprojected (the planners' ``compute_object_cloud`` centroid)."""
+def compute_visible_stats(image) -> tuple[np.ndarray, float]:
+    """(3,) camera-frame centroid of the object's visible points (its mask's pixels with valid
+    depth, deprojected) and their RMS distance to it (m): the planners' ``compute_object_cloud``
+    ``centroid`` and ``radius``."""
+    from suctionkit.segmentation import compute_rms_radius
+
     mask = image.valid_mask if image.mask is None else image.mask & image.valid_mask
     rows, cols = np.nonzero(mask)
     pixels = np.stack([cols, rows], axis=1).astype(np.float64)
-    return image.intrinsics.deproject(pixels, image.depth_m[rows, cols]).mean(axis=0)
+    points = image.intrinsics.deproject(pixels, image.depth_m[rows, cols])
+    centroid = points.mean(axis=0)
+    return centroid, compute_rms_radius(points, centroid)
 
 
 def compute_image_grasps(obj, image, T_world_object, T_camera_object, config: DatasetConfig, rng):
@@ -558,9 +567,11 @@ def compute_image_grasps(obj, image, T_world_object, T_camera_object, config: Da
     return seen, result.quality.astype(np.float32), result.nominal_sealed & result.valid
 
 
-def compute_image_fields(image, seen, centroids, config: DatasetConfig) -> dict[str, np.ndarray]:
-    """The image-side fields of one image's datapoints: thumbnails, pose rows and the distance
-    to the visible centroid.
+def compute_image_fields(
+    image, seen, centroids, radii, config: DatasetConfig
+) -> dict[str, np.ndarray]:
+    """The image-side fields of one image's datapoints: thumbnails, pose rows, the distance to
+    the visible centroid and the visible radius.
 
     Parameters
     ----------
@@ -569,6 +580,8 @@ def compute_image_fields(image, seen, centroids, config: DatasetConfig) -> dict[
         Camera frame, with ``pixels``.
     centroids : (3,) or (M, 3) float64
         The visible centroid (one object), or each grasp's object's (a heap).
+    radii : float or (M,) float64
+        The visible radius (one object), or each grasp's object's (a heap).
     config : DatasetConfig
     """
     from suctionkit.thumbnail import compute_image_axes, compute_thumbnails
@@ -595,6 +608,7 @@ def compute_image_fields(image, seen, centroids, config: DatasetConfig) -> dict[
         "depth_ims_tf_table": thumbs[..., None],
         "hand_poses": poses.astype(np.float32),
         "centroid_distance_m": np.linalg.norm(seen.points - centroids, axis=1),
+        "visible_radius_m": np.broadcast_to(np.asarray(radii, np.float64), (len(seen),)).copy(),
     }
 
 
@@ -668,7 +682,7 @@ def compute_task(obj, task: Task, config: DatasetConfig) -> tuple[dict[str, np.n
         n = len(keep)
         parts.append(
             {
-                **compute_image_fields(image, seen, compute_visible_centroid(image), config),
+                **compute_image_fields(image, seen, *compute_visible_stats(image), config),
                 "robust_suction_wrench_resistance": rwr_k,
                 "seal": sealed_k.astype(np.uint8),
                 "obj_labels": np.full(n, task.object_index, np.int32),

@@ -20,9 +20,9 @@ With ``DatasetConfig(scene="heap")`` a task is one heap instead of one (object, 
    (:func:`compute_tool_collisions`, the judge's tool dimensions).
 
 ``obj_labels`` is the touched object's index (the camera ray's object for a grasp whose line
-meets no object), ``pose_labels`` the heap, and ``centroid_distance_m`` the distance to the
+meets no object), ``pose_labels`` the heap, ``centroid_distance_m`` the distance to the
 centroid of the grasp's segment (:func:`suctionkit.segmentation.segment_objects`, as the
-planners segment a heap).
+planners segment a heap) and ``visible_radius_m`` that segment's RMS radius.
 """
 
 from __future__ import annotations
@@ -379,24 +379,28 @@ def bin_config_of(config):
     return BinConfig() if config.bin is None else BinConfig.from_dict(config.bin)
 
 
-def compute_segment_centroids(image, mask, bin_mask, pixels):
-    """(M, 3) camera-frame centroid of each grasp pixel's segment, segmented as the planners
-    segment a heap (:func:`suctionkit.segmentation.segment_objects`)."""
-    from suctionkit.segmentation import segment_objects
+def compute_segment_stats_at(image, mask, bin_mask, pixels):
+    """Camera-frame centroid (M, 3) and visible radius (M,) of each grasp pixel's segment,
+    segmented as the planners segment a heap (:func:`suctionkit.segmentation.segment_objects`;
+    :func:`suctionkit.segmentation.compute_segment_stats`). A pixel on no segment gets the
+    whole heap's."""
+    from suctionkit.segmentation import compute_rms_radius, compute_segment_stats, segment_objects
 
     labels = segment_objects(image, mask, bin_mask)
     rows, cols = np.nonzero(labels)
     points = image.intrinsics.deproject(
         np.stack([cols, rows], axis=1).astype(np.float64), image.depth_m[rows, cols]
     )
-    lab = labels[rows, cols]
-    count = int(lab.max()) + 1
-    sums = np.stack([np.bincount(lab, points[:, j], minlength=count) for j in range(3)], axis=1)
-    centroids = sums / np.maximum(np.bincount(lab, minlength=count), 1)[:, None]
+    centroids, radii = compute_segment_stats(points, labels[rows, cols])
     u = np.clip(np.rint(pixels[:, 0]).astype(np.int64), 0, labels.shape[1] - 1)
     r = np.clip(np.rint(pixels[:, 1]).astype(np.int64), 0, labels.shape[0] - 1)
     at = labels[r, u]
-    return np.where(at[:, None] > 0, centroids[at], points.mean(axis=0))
+    whole = points.mean(axis=0)
+    on = at > 0
+    return (
+        np.where(on[:, None], centroids[np.maximum(at, 1) - 1], whole),
+        np.where(on, radii[np.maximum(at, 1) - 1], compute_rms_radius(points, whole)),
+    )
 
 
 def compute_heap_task(objects, members, task: HeapTask, config):
@@ -472,7 +476,7 @@ def compute_heap_task(objects, members, task: HeapTask, config):
             scene, seen.transformed(T_world_camera, "world"), config, label_rng,
             camera_origin=T_world_camera[:3, 3],
         )  # fmt: skip
-        centroids = compute_segment_centroids(image, image.mask, bin_mask, seen.pixels)
+        centroids, radii = compute_segment_stats_at(image, image.mask, bin_mask, seen.pixels)
         n = len(seen)
         counts["grasps"] += n
         counts["touched"] += int(np.sum(labels.touched >= 0))
@@ -481,7 +485,7 @@ def compute_heap_task(objects, members, task: HeapTask, config):
         counts["sealed"] += int(labels.sealed.sum())
         parts.append(
             {
-                **compute_image_fields(image, seen, centroids, config),
+                **compute_image_fields(image, seen, centroids, radii, config),
                 "robust_suction_wrench_resistance": labels.rwr,
                 "seal": labels.sealed.astype(np.uint8),
                 "obj_labels": members[labels.object_index],

@@ -30,10 +30,14 @@ DEPTH_MODES = ("pose_stream", "subtract", "offset_free")
 POSE_INPUTS = ("gripper_depth_m", "approach_angle_rad")
 """The authors' suction pose input: gripper depth (m) and approach angle (rad), ``hand_poses``
 columns 2 and 4. Always the first two inputs of the pose stream."""
-EXTRA_POSE_INPUTS = ("centroid_distance_m",)
-"""Pose inputs an architecture may add after :data:`POSE_INPUTS` (beyond the paper):
-``centroid_distance_m``, the distance from the grasp point to the centroid of the object's
-visible points (both from the same depth image, camera frame; the dataset field of that name)."""
+EXTRA_POSE_INPUTS = ("centroid_distance_m", "visible_radius_m")
+"""Pose inputs an architecture may add after :data:`POSE_INPUTS` (beyond the paper), each the
+dataset field of that name: ``centroid_distance_m``, the distance from the grasp point to the
+centroid of the object's visible points (both from the same depth image, camera frame), and
+``visible_radius_m``, the RMS distance of those points to their centroid. The first says where
+the mass is; the second how large the object looks, the image's cue to how heavy it is (the
+label's target wrench is the object's own weight, :data:`suctionkit.constants.DEFAULT_TARGET_MASS`,
+which no image shows)."""
 NUM_POSE_INPUTS = len(POSE_INPUTS)
 
 
@@ -204,6 +208,12 @@ ARCHITECTURES: dict[str, ArchitectureSpec] = {
             "gqcnn-cpu-of-c",
             depth_mode="offset_free",
             pose_inputs=POSE_INPUTS + ("centroid_distance_m",),
+        ),
+        # ... and with how large the object looks.
+        _cpu(
+            "gqcnn-cpu-of-cr",
+            depth_mode="offset_free",
+            pose_inputs=POSE_INPUTS + ("centroid_distance_m", "visible_radius_m"),
         ),
     )
 }
