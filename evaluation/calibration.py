@@ -62,7 +62,7 @@ PAPER = {
 GRID = {
     "height_m": (0.0075, 0.01125, 0.015, 0.0225, 0.03),
     "max_stretch": (0.05, 0.075, 0.10, 0.15, 0.20, 0.30),
-    "vacuum_force_n": (6.0, 12.4, 25.0, 50.0, 100.0, 250.0),
+    "vacuum_force_n": (3.0, 4.0, 5.0, 6.0, 12.4, 25.0, 50.0, 100.0, 250.0),
     "kappa": (0.0005, 0.001, 0.0025, 0.005, 0.01, 0.02),
     "torque_scaling": (100.0, 300.0, 1000.0, 3000.0),
     "friction_mean": (0.3, 0.5, 0.7, 0.9),
@@ -71,8 +71,10 @@ GRID = {
     "mass_kg": (0.25, 0.5, 1.0, 2.0, "object"),
 }
 """Values swept per parameter (coordinate descent). 12.4 N is the judge's p*A (70 kPa over the
-15 mm cup's area); ``perturbation_scale`` multiplies the grasp and object translation and
-rotation standard deviations together; ``lateral_accel_m_s2`` is the horizontal acceleration of
+15 mm cup's area); V runs down to 3 N because the two-start calibration's 6 N sat on the grid's
+lower edge (the wider grid keeps 6 N: ``docs/results/calibration_vgrid.json``);
+``perturbation_scale`` multiplies the grasp and object translation and rotation standard
+deviations together; ``lateral_accel_m_s2`` is the horizontal acceleration of
 the held object (``Perturbations.lateral_accel_m_s2``; 3 m/s^2 is the judge's transport);
 ``"object"`` is each object's own mass."""
 

@@ -288,3 +288,21 @@ def test_j_grid_option_parses_positive_integers_and_refuses_the_rest():
     for bad in ("", "0,5", "ten", "5,-1"):
         with pytest.raises(ConfigError, match="--j-grid"):
             _parse_j_grid(bad)
+
+
+def test_recorded_paths_are_relative_and_keep_a_symlinks_name(tmp_path, monkeypatch):
+    """calibration.json names trials as given, relative to the working directory: a symlink
+    in it keeps its own name (not the last two parts of its target), and a path outside it
+    keeps only its last two parts, never a machine path."""
+    from suctionkit.cli.calibrate import _portable
+
+    target = tmp_path / "elsewhere" / "trials90"
+    target.mkdir(parents=True)
+    work = tmp_path / "work"
+    (work / "results").mkdir(parents=True)
+    (work / "results" / "trials90").symlink_to(target)
+    (work / "results" / "own").mkdir()
+    monkeypatch.chdir(work)
+    assert _portable("results/trials90") == "results/trials90"
+    assert _portable(work / "results" / "own") == "results/own"
+    assert _portable(target) == "elsewhere/trials90"

@@ -10,12 +10,13 @@ known-random`` (or known-best) on VALIDATION objects, or a robot's log in the sa
 (docs/calibration.md). Test-set objects are refused. Writes ``calibration.json`` (best and
 paper parameters with their AP, the whole grid, the trials used, the command) and
 ``calibration.png`` (AP over each parameter) to --out. Measured on the project's 2-core
-machine: 1,345 trials of 90 objects, 153 grid points in 62 s (docs/calibration.md).
+machine: 1,345 trials of 90 objects, 156 grid points in 59 s (docs/calibration.md).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import shlex
 import sys
 import time
@@ -79,10 +80,15 @@ def _portable(path: Path) -> str:
     """A path relative to the working directory when inside it, else its last two parts (no
     machine paths in calibration.json)."""
     path = Path(path)
-    try:
-        return path.resolve().relative_to(Path.cwd().resolve()).as_posix()
-    except ValueError:
-        return Path(*path.resolve().parts[-2:]).as_posix()
+    for here, there in (
+        (Path.cwd(), Path(os.path.abspath(path))),
+        (Path.cwd().resolve(), path.resolve()),
+    ):
+        try:  # as given first: a symlink inside the working directory keeps its own name
+            return there.relative_to(here).as_posix()
+        except ValueError:
+            continue
+    return Path(*path.resolve().parts[-2:]).as_posix()
 
 
 def _quick_grid() -> tuple[dict, tuple]:

@@ -1,0 +1,215 @@
+"""Why do sealed grasps drop? Drop rate by object mass and offset from the centre of mass.
+
+Reads ``trials.jsonl`` of ``suctionkit evaluate`` runs on VALIDATION objects (the object set
+named in each record; test-set objects are refused as ``suctionkit calibrate`` refuses them) and
+keeps the grasps the judge sealed (outcome ``success``, ``dropped_lifting`` or
+``dropped_transport``). For each planner it tabulates the drop rate by object mass and by the
+horizontal distance from the grasp point to the centre of mass, gives the area under the ROC
+curve of mass, offset, mass times offset and the height of the centre of mass under the cup as
+predictors of a drop, and how well the shipped contact model's Q (``ContactModel()``,
+recomputed for every grasp in its executed pose) ranks holds above drops (average precision,
+with the hold rate as the AP of a random ranking). ``PATH=TAG`` names the run a file came
+from (two runs of one planner with other weights)::
+
+    python scripts/drops_by_mass.py results/val6-lateral-pc/trials.jsonl \\
+        results/val6-physical/trials.jsonl=physical \\
+        --json docs/results/validation_drops_by_mass.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from evaluation.calibration import (  # noqa: E402
+    check_validation_object,
+    compute_qualities,
+    load_calibration_trials,
+    score,
+)
+from suctionkit.contact.model import ContactModel  # noqa: E402
+from suctionkit.objects.sources import load_object_set  # noqa: E402
+
+SEALED = ("success", "dropped_lifting", "dropped_transport")
+MASS_BINS_KG = (0.0, 0.1, 0.2, 0.3, 0.4, 0.7)
+OFFSET_BINS_MM = (0.0, 5.0, 10.0, 15.0, 20.0, 1000.0)
+
+
+def _auc(score_values: np.ndarray, positive: np.ndarray) -> float | None:
+    from sklearn.metrics import roc_auc_score
+
+    if positive.all() or not positive.any():
+        return None
+    return round(float(roc_auc_score(positive, score_values)), 3)
+
+
+def _shipped_parameters() -> dict:
+    model = ContactModel()
+    cup, pert = model.cup, model.perturbations
+    return {
+        "height_m": cup.height_m,
+        "max_stretch": cup.max_stretch,
+        "vacuum_force_n": cup.vacuum_force_n,
+        "kappa": cup.kappa,
+        "torque_scaling": cup.torque_scaling,
+        "friction_mean": pert.friction_mean,
+        "perturbation_scale": 1.0,
+        "lateral_accel_m_s2": pert.lateral_accel_m_s2,
+        "mass_kg": model.mass_kg,
+        "num_samples": model.num_samples,
+    }
+
+
+def read_sealed(paths, classes) -> list[dict]:
+    """The judge-sealed grasps of ``paths`` on objects of ``classes``, with mass and offsets."""
+    sets: dict = {}
+    rows = []
+    for item in paths:
+        path, _, tag = str(item).partition("=")
+        for line in Path(path).read_text().splitlines():
+            if not line.strip():
+                continue
+            rec = json.loads(line)
+            if rec.get("reason") not in SEALED or rec.get("class") not in classes:
+                continue
+            check_validation_object(rec)
+            name = str(rec["object_set"])
+            if name not in sets:
+                sets[name] = (load_object_set(name), {})
+            objects, masses = sets[name]
+            if rec["object"] not in masses:
+                masses[rec["object"]] = objects.load(rec["object"]).mass_kg
+            T = np.asarray(rec["T_world_object"], dtype=np.float64)
+            point = np.asarray(rec["grasp"]["point"], dtype=np.float64)
+            rows.append(
+                {
+                    "record": rec,
+                    "planner": f"{rec['planner']} ({tag})" if tag else rec["planner"],
+                    "mass_kg": masses[rec["object"]],
+                    "offset_m": float(np.linalg.norm((point - T[:3, 3])[:2])),
+                    "com_depth_m": float(point[2] - T[2, 3]),
+                    "dropped": not rec["success"],
+                }
+            )
+    return rows
+
+
+def tabulate(rows: list[dict]) -> dict:
+    """Drop rates by mass bin and by (mass, offset) bin, and the predictors' ROC AUC."""
+    mass = np.array([r["mass_kg"] for r in rows])
+    offset = np.array([r["offset_m"] for r in rows])
+    depth = np.array([r["com_depth_m"] for r in rows])
+    dropped = np.array([r["dropped"] for r in rows])
+    by_mass, by_both = {}, defaultdict(dict)
+    for lo, hi in zip(MASS_BINS_KG[:-1], MASS_BINS_KG[1:]):
+        k = (mass >= lo) & (mass < hi)
+        label = f"{lo:.1f}-{hi:.1f} kg"
+        by_mass[label] = {"sealed": int(k.sum()), "drop_rate": _rate(dropped[k])}
+        for a, b in zip(OFFSET_BINS_MM[:-1], OFFSET_BINS_MM[1:]):
+            j = k & (offset * 1000 >= a) & (offset * 1000 < b)
+            if j.any():
+                key = f"{a:.0f}-{b:.0f} mm" if b < 1000 else f">= {a:.0f} mm"
+                by_both[label][key] = {"sealed": int(j.sum()), "drop_rate": _rate(dropped[j])}
+    return {
+        "sealed": len(rows),
+        "drops": int(dropped.sum()),
+        "drop_rate_by_mass": by_mass,
+        "drop_rate_by_mass_and_offset": dict(by_both),
+        "median_offset_mm": {
+            "held": round(float(np.median(offset[~dropped]) * 1000), 1)
+            if (~dropped).any()
+            else None,
+            "dropped": round(float(np.median(offset[dropped]) * 1000), 1)
+            if dropped.any()
+            else None,
+        },
+        "drop_auc": {
+            "mass": _auc(mass, dropped),
+            "offset": _auc(offset, dropped),
+            "mass_times_offset": _auc(mass * offset, dropped),
+            "com_depth": _auc(depth, dropped),
+        },
+    }
+
+
+def _median_mm(values: np.ndarray) -> float | None:
+    return round(float(np.median(values) * 1000), 1) if len(values) else None
+
+
+def _rate(values: np.ndarray) -> float | None:
+    return round(float(values.mean()), 3) if len(values) else None
+
+
+def contact_model_ranking(rows: list[dict], parameters: dict | None = None) -> dict:
+    """AP and Spearman of a contact model's Q for hold against drop on ``rows``: the shipped
+    model, or the grid point ``parameters`` of ``suctionkit calibrate``."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        sealed = Path(tmp) / "sealed.jsonl"
+        with sealed.open("w") as f:
+            for i, r in enumerate(rows):  # one row per execution, also across runs
+                f.write(json.dumps({**r["record"], "trial": i}) + "\n")
+        trials, models, _ = load_calibration_trials([sealed])
+    q, _ = compute_qualities(trials, models, parameters or _shipped_parameters())
+    return {
+        **score(q, trials.success),
+        "hold_rate": round(float(trials.success.mean()), 3),
+        "note": "AP of a random ranking is the hold rate",
+    }
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "trials", nargs="+", help="trials.jsonl of evaluate runs; PATH=TAG tags its planners"
+    )
+    parser.add_argument("--classes", default="basic,typical", help="object classes to keep")
+    parser.add_argument("--json", help="write the tables here")
+    parser.add_argument(
+        "--calibration",
+        action="append",
+        default=[],
+        help="calibration.json whose best parameters are ranked as well (repeatable)",
+    )
+    args = parser.parse_args(argv)
+    rows = read_sealed(args.trials, set(args.classes.split(",")))
+    if not rows:
+        print("no sealed grasp in the given trials", file=sys.stderr)
+        return 2
+    result = {
+        "command": "python scripts/drops_by_mass.py " + " ".join(sys.argv[1:]),
+        "classes": args.classes.split(","),
+        "all_planners": tabulate(rows),
+        "by_planner": {
+            p: tabulate([r for r in rows if r["planner"] == p])
+            for p in sorted({r["planner"] for r in rows})
+        },
+        "shipped_contact_model": contact_model_ranking(rows),
+        "calibrations": {
+            path: {
+                "parameters": (best := json.loads(Path(path).read_text())["best"]["parameters"]),
+                **contact_model_ranking(rows, best),
+            }
+            for path in args.calibration
+        },
+    }
+    print(json.dumps({k: v for k, v in result.items() if k != "by_planner"}, indent=1))
+    for p, t in result["by_planner"].items():
+        print(f"{p}: {t['drops']} drops of {t['sealed']} sealed; by mass", {
+            k: v["drop_rate"] for k, v in t["drop_rate_by_mass"].items()
+        }, "median offset", t["median_offset_mm"])  # fmt: skip
+    if args.json:
+        Path(args.json).write_text(json.dumps(result, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
