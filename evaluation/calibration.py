@@ -51,6 +51,7 @@ PAPER = {
     "vacuum_force_n": 250.0,
     "kappa": 0.005,
     "torque_scaling": 1000.0,
+    "wrench_epsilon": 1e-3,
     "friction_mean": 0.5,
     "perturbation_scale": 1.0,
     "lateral_accel_m_s2": 0.0,
@@ -65,6 +66,7 @@ GRID = {
     "vacuum_force_n": (3.0, 4.0, 5.0, 6.0, 12.4, 25.0, 50.0, 100.0, 250.0),
     "kappa": (0.0005, 0.001, 0.0025, 0.005, 0.01, 0.02),
     "torque_scaling": (100.0, 300.0, 1000.0, 3000.0),
+    "wrench_epsilon": (1e-6, 1e-5, 1e-4, 1e-3, 1e-2),
     "friction_mean": (0.3, 0.5, 0.7, 0.9),
     "perturbation_scale": (0.0, 0.5, 1.0, 2.0),
     "lateral_accel_m_s2": (0.0, 1.5, 3.0, 6.0, 9.0, 12.0),
@@ -72,11 +74,12 @@ GRID = {
 }
 """Values swept per parameter (coordinate descent). 12.4 N is the judge's p*A (70 kPa over the
 15 mm cup's area); V runs down to 3 N because the two-start calibration's 6 N sat on the grid's
-lower edge (the wider grid keeps 6 N: ``docs/results/calibration_vgrid.json``);
-``perturbation_scale`` multiplies the grasp and object translation and rotation standard
-deviations together; ``lateral_accel_m_s2`` is the horizontal acceleration of
-the held object (``Perturbations.lateral_accel_m_s2``; 3 m/s^2 is the judge's transport);
-``"object"`` is each object's own mass."""
+lower edge (the wider grid keeps 6 N: ``docs/results/calibration_grid_checks.json``);
+``wrench_epsilon`` is the paper's epsilon, the QP residual below which a wrench counts as
+resisted (``SuctionCup.wrench_epsilon``); ``perturbation_scale`` multiplies the grasp and object
+translation and rotation standard deviations together; ``lateral_accel_m_s2`` is the horizontal
+acceleration of the held object (``Perturbations.lateral_accel_m_s2``; 3 m/s^2 is the judge's
+transport); ``"object"`` is each object's own mass."""
 
 PHYSICAL = {**PAPER, "vacuum_force_n": 12.4, "mass_kg": "object"}
 """The second starting point: the paper's constants with the judge's physical load, the vacuum
@@ -92,7 +95,14 @@ separately and the best fitting AP over all of them wins."""
 J_GRID = (5, 10, 20, 40)
 """J values of the final cost-accuracy sweep at the best point."""
 
-CUP_KEYS = ("height_m", "max_stretch", "vacuum_force_n", "kappa", "torque_scaling")
+CUP_KEYS = (
+    "height_m",
+    "max_stretch",
+    "vacuum_force_n",
+    "kappa",
+    "torque_scaling",
+    "wrench_epsilon",
+)
 SCALED_PERTURBATIONS = (
     "grasp_point_m",
     "grasp_rotation_rad",

@@ -63,9 +63,15 @@ class SuctionCup(ConfigMixin):
     """Material limit kappa bounding the elastic restoring torques: 0.001 (calibrated,
     :data:`CALIBRATION_RUN`; the paper's 0.005). Only the product with ``torque_scaling``
     enters the torque limits (``s pi r kappa / sqrt(2)`` = 0.017 N m here, 0.083 N m with the
-    paper's)."""
+    paper's); :attr:`wrench_epsilon` lets about 0.03 N m more through."""
     torque_scaling: float = 1000.0
     """Scale applied to the elastic torque limits (authors' code)."""
+    wrench_epsilon: float = 1e-3
+    """The paper's epsilon: a sealed grasp resists a wrench iff the ring QP's residual
+    ``min ||G alpha + w||^2`` is at most this (authors' code: 1e-3). The residual adds squared
+    newtons and squared newton-metres, so 1e-3 lets a torque up to about 0.03 N m past the
+    elastic limit, more than the calibrated limit itself (0.017 N m); the paper grid-searched
+    epsilon with the other constants, and ``suctionkit calibrate`` sweeps it."""
 
     def __post_init__(self) -> None:
         checks = {
@@ -77,19 +83,27 @@ class SuctionCup(ConfigMixin):
             "vacuum_force_n": self.vacuum_force_n >= 0,
             "kappa": self.kappa >= 0,
             "torque_scaling": self.torque_scaling > 0,
+            "wrench_epsilon": self.wrench_epsilon > 0 and np.isfinite(self.wrench_epsilon),
         }
         self.check_ranges(
             checks,
             "radius/height > 0, num_vertices integer >= 4, 0 < max_stretch < 1, forces and "
-            "limits >= 0",
+            "limits >= 0, wrench_epsilon > 0 and finite",
         )
 
     @classmethod
     def paper(cls, **changes) -> SuctionCup:
-        """The paper's constants (h = 2r = 15 mm, 10 % stretch, V = 250 N, kappa = 0.005), for
+        """The paper's constants (h = 2r = 15 mm, 10 % stretch, V = 250 N, kappa = 0.005, the
+        authors' epsilon 1e-3), for
         comparisons with the paper and for the analytic tests whose numbers are derived from
         them."""
-        values = {"height_m": 0.015, "max_stretch": 0.10, "vacuum_force_n": 250.0, "kappa": 0.005}
+        values = {
+            "height_m": 0.015,
+            "max_stretch": 0.10,
+            "vacuum_force_n": 250.0,
+            "kappa": 0.005,
+            "wrench_epsilon": 1e-3,
+        }
         return cls(**{**values, **changes})
 
     @property

@@ -272,3 +272,46 @@ def test_argument_errors(box, cup):
         compute_wrench_resistance(box, g, cup, wrench=[1, 2, 3])
     with pytest.raises(ConfigError, match="friction"):
         compute_wrench_resistance(box, g, cup, friction=-0.1)
+
+
+def test_wrench_epsilon_is_the_slack_past_the_elastic_torque_limit():
+    """A slab held on its top face at offset d from the centre of mass needs the elastic torque
+    m g d. The limits bound each of the ring's two torque axes by L = s pi r kappa / sqrt(2), so
+    with a tight epsilon the slab is held for every ring roll up to m g d = L and for none past
+    sqrt(2) L. The authors' 1e-3 is a squared residual in N^2 and N^2 m^2: it lets the torque run
+    past the limit by up to about sqrt(1e-3) N m, here more than the calibrated limit itself."""
+    import trimesh
+
+    from suctionkit.contact.robust import Perturbations, compute_robustness
+    from suctionkit.cup import SuctionCup
+    from suctionkit.mesh import create_object
+
+    mass = 0.434
+    slab = create_object(
+        trimesh.creation.box((0.2, 0.13, 0.025)), name="slab", mass_kg=mass, compute_poses=False
+    )
+    offsets = np.arange(0.0, 0.016, 0.00025)
+    grasps = SuctionGrasps(
+        np.c_[offsets, np.zeros_like(offsets), np.full_like(offsets, 0.0125)],
+        np.tile([0.0, 0.0, -1.0], (len(offsets), 1)),
+        "object",
+    )
+
+    def held(cup):
+        return compute_robustness(
+            slab, grasps, cup=cup, num_samples=1, rng=np.random.default_rng(0),
+            perturbations=Perturbations.none(friction=0.9), T_world_object=np.eye(4),
+            mass_kg=mass,
+        ).quality > 0.5  # fmt: skip
+
+    cup = SuctionCup()
+    limit = cup.torque_scaling * np.pi * cup.radius_m * cup.kappa / np.sqrt(2.0)
+    d_limit = limit / (mass * GRAVITY_M_S2)
+    tight = held(cup.replace(wrench_epsilon=1e-8))
+    assert tight[offsets <= d_limit].all() and not tight[offsets > np.sqrt(2) * d_limit].any()
+    loose = held(cup.replace(wrench_epsilon=1e-3))
+    assert loose[offsets <= d_limit].all()
+    slack = (offsets[loose].max() - np.sqrt(2) * d_limit) * mass * GRAVITY_M_S2  # N m past
+    assert 0.5 * limit < slack <= np.sqrt(1e-3) * 1.1
+    with pytest.raises(ConfigError, match="wrench_epsilon"):
+        SuctionCup(wrench_epsilon=0.0)

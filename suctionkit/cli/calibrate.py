@@ -1,7 +1,7 @@
 """``suctionkit calibrate``: fit the contact model's parameters to executed grasps.
 
 The paper's calibration step: for every grid point of the contact model (cone height, spring
-stretch limit, vacuum force V, kappa, torque scaling, friction mean, perturbation scale,
+stretch limit, vacuum force V, kappa, torque scaling, epsilon, friction mean, perturbation scale,
 sideways acceleration, target mass, and J as a cost-accuracy trade; coordinate descent from the
 paper's constants and from the judge's physical load) recompute the robust wrench resistance Q
 of every executed grasp and keep the parameters whose Q ranks the outcomes best (average
@@ -10,7 +10,7 @@ known-random`` (or known-best) on VALIDATION objects, or a robot's log in the sa
 (docs/calibration.md). Test-set objects are refused. Writes ``calibration.json`` (best and
 paper parameters with their AP, the whole grid, the trials used, the command) and
 ``calibration.png`` (AP over each parameter) to --out. Measured on the project's 2-core
-machine: 1,345 trials of 90 objects, 156 grid points in 59 s (docs/calibration.md).
+machine: 1,345 trials of 90 objects, 181 grid points in 58 s (docs/calibration.md).
 """
 
 from __future__ import annotations

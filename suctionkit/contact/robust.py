@@ -330,8 +330,9 @@ def _resists(core: SealCore, offset: int, sealed, com_s, force, mu, cup) -> np.n
         wrench,
         compute_ring_limits(cup, mu[idx]),
         need_residual=False,
+        epsilon=cup.wrench_epsilon,
     )
-    resisted[idx] = residual <= TOL.wrench_residual
+    resisted[idx] = residual <= cup.wrench_epsilon
     return resisted
 
 

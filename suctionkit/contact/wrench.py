@@ -14,7 +14,8 @@ wrenches to object-frame wrenches about the centre of mass::
 
     G = [[R, 0], [[d]x R, R]],   d = contact point - centre of mass,   R = contact frame.
 
-The grasp resists ``w`` iff ``min_{alpha in F} ||G alpha + w||^2 <= TOL.wrench_residual``.
+The grasp resists ``w`` iff ``min_{alpha in F} ||G alpha + w||^2 <= epsilon``
+(``SuctionCup.wrench_epsilon``, the paper's epsilon; the authors' 1e-3 by default).
 
 Torque scaling, as in the authors' code
 ---------------------------------------
@@ -77,7 +78,7 @@ class WrenchResult:
         The seal computation found a contact point and frame.
     sealed : (N,) bool
     resisted : (N,) bool
-        Sealed and ``residual <= TOL.wrench_residual``.
+        Sealed and ``residual <= cup.wrench_epsilon``.
     residual : (N,) float64
         ``min_{alpha in F} ||G alpha + w||^2`` (N^2 and (N m)^2 summed); 0 where ``-w`` is
         exactly in the contact wrench set; ``+inf`` where there is no contact point.
@@ -249,7 +250,12 @@ def _apply_Gt(R, d, wrench):
 
 
 def solve_ring_fast(
-    frames, lever_arms, wrench, limits: RingLimits, need_residual: bool = True
+    frames,
+    lever_arms,
+    wrench,
+    limits: RingLimits,
+    need_residual: bool = True,
+    epsilon: float = TOL.wrench_residual,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Residuals of the ring-model QP for N grasps, vectorised (the fast exact path).
 
@@ -264,8 +270,9 @@ def solve_ring_fast(
         With ``(N,)`` friction-dependent fields.
     need_residual : bool
         If False, only rows whose resistance the closed-form bracket cannot decide are iterated;
-        the others get a bound on the correct side of ``TOL.wrench_residual`` instead of the
-        exact residual.
+        the others get a bound on the correct side of ``epsilon`` instead of the exact residual.
+    epsilon : float
+        The resistance threshold those bounds decide against (``SuctionCup.wrench_epsilon``).
 
     Returns
     -------
@@ -291,7 +298,7 @@ def solve_ring_fast(
         # Rows farther than one violated half-space allows are decided without projecting.
         far = s_min2 * _halfspace_distance(a_star[out], limits.take(out)) ** 2
         residual[out] = far
-        keep = far <= TOL.wrench_residual
+        keep = far <= epsilon
         out, s_max2, s_min2 = out[keep], s_max2[keep], s_min2[keep]
         if not len(out):
             return residual, alpha
@@ -303,7 +310,7 @@ def solve_ring_fast(
     lower = s_min2 * np.sum(diff * diff, axis=1)
     todo = upper > 0.0
     if not need_residual:
-        todo &= (lower <= TOL.wrench_residual) & (upper > TOL.wrench_residual)
+        todo &= (lower <= epsilon) & (upper > epsilon)
     idx = np.flatnonzero(todo)
     if len(idx):
         proj[idx], upper[idx] = _projected_gradient(
@@ -314,7 +321,7 @@ def solve_ring_fast(
             lim.take(idx),
             s_max2[idx],
             s_min2[idx],
-            decide=None if need_residual else TOL.wrench_residual,
+            decide=None if need_residual else epsilon,
         )
     alpha[out], residual[out] = proj, upper
     return residual, alpha
@@ -615,7 +622,7 @@ def compute_wrench_resistance(
             gamma = cup.torque_scaling * cup.radius_m * mu[idx]
             res, a = solve_soft_finger_qp(G4, w, mu[idx], gamma, cup.vacuum_force_n)
         residual[idx], alpha[idx] = res, a
-    resisted = seal.sealed & (residual <= TOL.wrench_residual)
+    resisted = seal.sealed & (residual <= cup.wrench_epsilon)
     return WrenchResult(
         valid=ok,
         sealed=seal.sealed.copy(),
