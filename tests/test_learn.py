@@ -419,6 +419,8 @@ def test_centroid_distance_input_is_learned_and_required(tiny_dataset, tmp_path)
 
     with pytest.raises(ConfigError, match="centroid_distance_m"):
         train(tiny_dataset, tmp_path / "refused", TrainConfig(architecture="gqcnn-cpu-of-c"))
+    with pytest.raises(ConfigError, match="visible_radius_m"):
+        train(tiny_dataset, tmp_path / "refused-r", TrainConfig(architecture="gqcnn-cpu-of-cr"))
 
     rng = np.random.default_rng(3)
     n = 600
