@@ -11,10 +11,10 @@ rank correlation. All grasps of an object go into one batched :func:`compute_rob
 per grid point (each grasp with its own pose), with the same random draws at every grid point
 (common random numbers), so that two grid points differ by their parameters, not their noise.
 
-The search is coordinate descent, once from the paper's constants and once from the judge's
-physical load (:data:`STARTS`): each pass sweeps one parameter at a time over its grid
-(:data:`GRID`) with the others at the best point so far, and keeps the value of highest AP on
-the fitting objects (ties: the earlier, i.e. the current value). The best point of all descents
+The search is coordinate descent from the paper's constants, from the judge's physical load and
+from the judge's holding limits (:data:`STARTS`): each pass sweeps one parameter at a time over
+its grid (:data:`GRID`) with the others at the best point so far, and keeps the value of highest
+AP on the fitting objects (ties: the earlier, i.e. the current value). The best point of all descents
 wins; then J is swept there as a cost-accuracy trade. The objects are split into fitting and
 held-out ones (per class, by a seeded shuffle); every grid point's AP is reported on both, the
 choice uses the fitting objects only.
@@ -52,6 +52,7 @@ PAPER = {
     "kappa": 0.005,
     "torque_scaling": 1000.0,
     "wrench_epsilon": 1e-3,
+    "peel_factor": 0.0,
     "friction_mean": 0.5,
     "perturbation_scale": 1.0,
     "lateral_accel_m_s2": 0.0,
@@ -67,6 +68,7 @@ GRID = {
     "kappa": (0.0005, 0.001, 0.0025, 0.005, 0.01, 0.02),
     "torque_scaling": (100.0, 300.0, 1000.0, 3000.0),
     "wrench_epsilon": (1e-6, 1e-5, 1e-4, 1e-3, 1e-2),
+    "peel_factor": (0.0, 0.25, 0.5, 1.0, 2.0),
     "friction_mean": (0.3, 0.5, 0.7, 0.9),
     "perturbation_scale": (0.0, 0.5, 1.0, 2.0),
     "lateral_accel_m_s2": (0.0, 1.5, 3.0, 6.0, 9.0, 12.0),
@@ -88,7 +90,21 @@ of the authors' 250 N and 1 kg. V and the target mass are coupled (at V = 12.4 N
 leaves 2.6 N to hold with, and at 250 N the object's mass hardly matters), so a descent that
 moves one parameter at a time from the paper's point never reaches this region."""
 
-STARTS = (PAPER, PHYSICAL)
+JUDGE_LIMITS = {
+    **PHYSICAL,
+    "peel_factor": 1.0,
+    "wrench_epsilon": 1e-6,
+    "kappa": 0.02,
+    "lateral_accel_m_s2": 3.0,
+}
+"""The third starting point: the judge's own holding limits written in the contact model's
+terms (docs/judge.md): the lip's peel limit ``eta r N`` with eta = 1, an exact QP decision
+(epsilon 1e-6), an elastic limit out of the way (kappa 0.02 gives 0.33 N m) and the judge's
+sideways transport acceleration of 3 m/s^2, on ``PHYSICAL``'s vacuum force and own mass. The
+peel limit only binds with a small epsilon (the authors' 1e-3 lets 0.03 N m through), a
+coupled move that neither other start reaches one parameter at a time."""
+
+STARTS = (PAPER, PHYSICAL, JUDGE_LIMITS)
 """Starting points of the coordinate descent (:func:`run_calibration`): each is descended
 separately and the best fitting AP over all of them wins."""
 
@@ -102,6 +118,7 @@ CUP_KEYS = (
     "kappa",
     "torque_scaling",
     "wrench_epsilon",
+    "peel_factor",
 )
 SCALED_PERTURBATIONS = (
     "grasp_point_m",
@@ -425,7 +442,8 @@ def run_calibration(
     starts=STARTS,
 ) -> dict:
     """Coordinate descent over ``grid`` from each of ``starts`` (default :data:`PAPER` and
-    :data:`PHYSICAL`), then a J sweep at the best point; see the module docstring.
+    :data:`PHYSICAL` and :data:`JUDGE_LIMITS`), then a J sweep at the best point; see the module
+    docstring.
 
     Returns
     -------

@@ -8,7 +8,9 @@ horizontal distance from the grasp point to the centre of mass, gives the area u
 curve of mass, offset, mass times offset and the height of the centre of mass under the cup as
 predictors of a drop, and how well the shipped contact model's Q (``ContactModel()``,
 recomputed for every grasp in its executed pose) ranks holds above drops (average precision,
-with the hold rate as the AP of a random ranking). ``PATH=TAG`` names the run a file came
+with the hold rate as the AP of a random ranking), and per mass bin and outcome the quality
+each planner recorded (``gqcnn``: its network's prediction) against that model's Q at J = 40,
+the label the network learns. ``PATH=TAG`` names the run a file came
 from (two runs of one planner with other weights)::
 
     python scripts/drops_by_mass.py results/val6-lateral-pc/trials.jsonl \\
@@ -166,6 +168,42 @@ def contact_model_ranking(rows: list[dict], parameters: dict | None = None) -> d
     }
 
 
+def network_against_label(rows: list[dict], num_samples: int = 40) -> dict:
+    """Per planner, object-mass bin and outcome: the quality the planner recorded (for
+    ``gqcnn`` its network's prediction) against the shipped contact model's Q recomputed with
+    ``num_samples`` samples (the label the network was trained to predict). Everything is read
+    in the calibration trials' own row order (sorted by object), each row tagged with its
+    planner."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        sealed = Path(tmp) / "sealed.jsonl"
+        with sealed.open("w") as f:
+            for i, r in enumerate(rows):
+                rec = {**r["record"], "planner": r["planner"], "trial": i}
+                f.write(json.dumps(rec) + "\n")
+        trials, models, _ = load_calibration_trials([sealed])
+    parameters = {**_shipped_parameters(), "num_samples": num_samples}
+    label, _ = compute_qualities(trials, models, parameters)
+    mass = np.array([models[o["key"]].mass_kg for o in trials.objects])[trials.object_index]
+    dropped = ~trials.success
+    out: dict = {}
+    for planner, recorded in sorted(trials.reference.items()):
+        mine = np.isfinite(recorded)
+        table = {}
+        for lo, hi in zip(MASS_BINS_KG[:-1], MASS_BINS_KG[1:]):
+            for name, outcome in (("held", False), ("dropped", True)):
+                k = mine & (mass >= lo) & (mass < hi) & (dropped == outcome)
+                if k.any():
+                    table[f"{lo:.1f}-{hi:.1f} kg {name}"] = {
+                        "grasps": int(k.sum()),
+                        "recorded_quality": round(float(recorded[k].mean()), 2),
+                        "contact_model_q": round(float(label[k].mean()), 2),
+                    }
+        out[planner] = table
+    return {"num_samples": num_samples, "by_planner": out}
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
@@ -193,6 +231,7 @@ def main(argv=None) -> int:
             for p in sorted({r["planner"] for r in rows})
         },
         "shipped_contact_model": contact_model_ranking(rows),
+        "recorded_quality_against_label": network_against_label(rows),
         "calibrations": {
             path: {
                 "parameters": (best := json.loads(Path(path).read_text())["best"]["parameters"]),

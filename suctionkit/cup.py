@@ -72,6 +72,17 @@ class SuctionCup(ConfigMixin):
     newtons and squared newton-metres, so 1e-3 lets a torque up to about 0.03 N m past the
     elastic limit, more than the calibrated limit itself (0.017 N m); the paper grid-searched
     epsilon with the other constants, and ``suctionkit calibrate`` sweeps it."""
+    peel_factor: float = 0.0
+    """Peel limit eta, beyond the paper's model: the ring tips about its edge once a bending
+    torque exceeds the vacuum's remaining push on the lip times the lever arm ``r``, so
+    ``sqrt(2)|tau_x|, sqrt(2)|tau_y| <= eta r f_N`` with ``f_N = f_z + V`` (the judge's peel limit
+    ``eta r N``, docs/judge.md; in physical units, not multiplied by ``torque_scaling``). Unlike
+    the elastic limit it shrinks as the target's pull grows, so a heavy object is held only
+    close to its centre of mass. 0 turns it off (the paper's model), the default: the
+    calibration with it in the grid (docs/results/calibration_peel.json, ``suctionkit calibrate
+    results/trials90 results/val6-lateral-pc results/val6-cr results/val6-physical --out
+    results/calib-peel``) chose 0.5 at the same held-out AP as without it (0.861 against
+    0.862), because at the authors' epsilon the peel rows hardly bind."""
 
     def __post_init__(self) -> None:
         checks = {
@@ -84,11 +95,12 @@ class SuctionCup(ConfigMixin):
             "kappa": self.kappa >= 0,
             "torque_scaling": self.torque_scaling > 0,
             "wrench_epsilon": self.wrench_epsilon > 0 and np.isfinite(self.wrench_epsilon),
+            "peel_factor": self.peel_factor >= 0 and np.isfinite(self.peel_factor),
         }
         self.check_ranges(
             checks,
             "radius/height > 0, num_vertices integer >= 4, 0 < max_stretch < 1, forces and "
-            "limits >= 0, wrench_epsilon > 0 and finite",
+            "limits >= 0, wrench_epsilon > 0 and finite, peel_factor >= 0 and finite",
         )
 
     @classmethod
@@ -103,6 +115,7 @@ class SuctionCup(ConfigMixin):
             "vacuum_force_n": 250.0,
             "kappa": 0.005,
             "wrench_epsilon": 1e-3,
+            "peel_factor": 0.0,
         }
         return cls(**{**values, **changes})
 

@@ -315,3 +315,98 @@ def test_wrench_epsilon_is_the_slack_past_the_elastic_torque_limit():
     assert 0.5 * limit < slack <= np.sqrt(1e-3) * 1.1
     with pytest.raises(ConfigError, match="wrench_epsilon"):
         SuctionCup(wrench_epsilon=0.0)
+
+
+def explicit_peel_holds(alpha, limits, tol=1e-9):
+    """The peel rows written out: sqrt(2)|tau_x|, sqrt(2)|tau_y| <= eta r f_N."""
+    eta_r = limits.peel * np.sqrt(2)
+    fn = alpha[:, 2] + limits.vacuum
+    return (np.sqrt(2) * np.abs(alpha[:, 3]) <= eta_r * fn + tol) & (
+        np.sqrt(2) * np.abs(alpha[:, 4]) <= eta_r * fn + tol
+    )
+
+
+def test_fast_path_agrees_with_qp_with_the_peel_limit(box, cup):
+    """With the peel limit the bending torques are bounded by min(elastic, eta r f_N / sqrt 2):
+    the fast path's projection (32 stationary points, u = 0 and the kink) against clarabel on
+    the explicit 15-row QP, at loads where each of the two limits binds."""
+    peel_cup = cup.replace(vacuum_force_n=12.4, kappa=0.001, peel_factor=1.0)
+    rng = np.random.default_rng(5)
+    R, p, d, _, limits = random_wrench_problem(box, peel_cup, 3000, rng)
+    assert limits.peel == pytest.approx(0.0075 / np.sqrt(2))
+    # Contact wrenches near the hold's boundary (pulls up to V, small shear and twist, bending
+    # torques of the order of both limits), mapped to the object wrenches they would resist.
+    a_star = np.c_[
+        rng.normal(0, 0.3, (3000, 2)),
+        rng.uniform(-12.4, 0.0, 3000),
+        rng.normal(0, 0.02, (3000, 2)),
+        rng.normal(0, 0.002, 3000),
+    ]
+    G = compute_grasp_maps(p, R, box.center_of_mass)
+    w = -np.einsum("nij,nj->ni", G, a_star)
+    residual, alpha = solve_ring_fast(R, d, w, limits)
+    assert np.all(explicit_constraints_hold(alpha, limits) & explicit_peel_holds(alpha, limits))
+    exact = explicit_constraints_hold(a_star, limits, 0.0) & explicit_peel_holds(a_star, limits, 0)
+    elastic_only = explicit_constraints_hold(a_star, limits, 0.0) & ~exact
+    assert 0.05 < exact.mean() < 0.6 and elastic_only.mean() > 0.01  # the peel rows bind
+    np.testing.assert_array_equal(residual[exact], 0.0)
+    assert np.all(residual[~exact] > 0.0)
+    eps = peel_cup.wrench_epsilon
+    decided, _ = solve_ring_fast(R, d, w, limits, need_residual=False, epsilon=eps)
+    np.testing.assert_array_equal(decided <= eps, residual <= eps)
+    sub = rng.choice(len(w), 400, replace=False)
+    ref, ref_alpha = solve_ring_qp(G[sub], w[sub], limits.take(sub))
+    assert np.all(explicit_peel_holds(ref_alpha, limits.take(sub), tol=1e-6))
+    np.testing.assert_allclose(residual[sub], ref, rtol=1e-6, atol=1e-9)
+    # A peel limit far above the elastic one changes nothing.
+    loose = compute_ring_limits(cup.replace(vacuum_force_n=12.4, kappa=0.001), limits.tangential)
+    wide = compute_ring_limits(peel_cup.replace(peel_factor=1e6), limits.tangential)
+    base, _ = solve_ring_fast(R, d, w, loose)
+    same, _ = solve_ring_fast(R, d, w, wide)
+    far = base > 0
+    np.testing.assert_allclose(same, base, rtol=1e-9, atol=1e-12)
+    assert far.any()
+
+
+def test_peel_limit_holds_a_heavy_slab_only_near_its_centre_of_mass():
+    """A slab of mass m held on its top face d from its centre of mass needs the torque m g d
+    about one ring axis and pulls m g off the lip, leaving f_N = V - m g. With the elastic limit
+    out of the way and a tight epsilon it is held iff sqrt(2) m g d <= eta r (V - m g): a
+    0.5 kg slab up to 8.1 mm at eta = 1 and V = 12.4 N, a 0.8 kg one up to 3.1 mm, and one
+    heavier than V / g nowhere."""
+    import trimesh
+
+    from suctionkit.contact.robust import Perturbations, compute_robustness
+    from suctionkit.cup import SuctionCup
+    from suctionkit.mesh import create_object
+
+    offsets = np.arange(0.0, 0.012, 0.0001)
+    grasps = SuctionGrasps(
+        np.c_[offsets, np.zeros_like(offsets), np.full_like(offsets, 0.0125)],
+        np.tile([0.0, 0.0, -1.0], (len(offsets), 1)),
+        "object",
+    )
+    cup = SuctionCup(vacuum_force_n=12.4, kappa=1.0, wrench_epsilon=1e-10, peel_factor=1.0)
+    limits = []
+    for mass in (0.5, 0.8, 1.3):
+        slab = create_object(
+            trimesh.creation.box((0.2, 0.13, 0.025)), name="slab", mass_kg=mass,
+            compute_poses=False,
+        )  # fmt: skip
+        held = compute_robustness(
+            slab, grasps, cup=cup, num_samples=1, rng=np.random.default_rng(0),
+            perturbations=Perturbations.none(friction=0.9), T_world_object=np.eye(4),
+            mass_kg=mass,
+        ).quality > 0.5  # fmt: skip
+        weight = mass * GRAVITY_M_S2
+        d_limit = max(cup.radius_m * (cup.vacuum_force_n - weight), 0.0) / (np.sqrt(2) * weight)
+        limits.append(round(d_limit * 1000, 1))
+        # Ring rolls are sampled, so the bound holds on the ring's diagonal axes up to sqrt(2).
+        assert not held[offsets > np.sqrt(2) * d_limit + 2e-4].any()
+        if d_limit > 0:
+            assert held[offsets <= d_limit - 2e-4].all()
+        else:
+            assert not held.any()
+    assert limits == [8.1, 3.1, 0.0]
+    with pytest.raises(ConfigError, match="peel_factor"):
+        SuctionCup(peel_factor=-1.0)

@@ -9,7 +9,13 @@ linear constraints of Appendix III-B::
     sqrt(3)|f_x| <= mu f_N          sqrt(3)|f_y| <= mu f_N          sqrt(3)|tau_z| <= s r mu f_N
     sqrt(2)|tau_x| <= s pi r kappa  sqrt(2)|tau_y| <= s pi r kappa  f_z >= -V
 
-where ``s = cup.torque_scaling``. The grasp map ``G`` (6 x 6) is the adjoint taking contact
+where ``s = cup.torque_scaling``. With a peel factor ``eta = cup.peel_factor > 0`` (beyond the
+paper; 0 by default) the bending torques are also bounded by the ring's tipping moment::
+
+    sqrt(2)|tau_x| <= eta r f_N      sqrt(2)|tau_y| <= eta r f_N
+
+in physical units (not scaled by ``s``), so the torque a grasp resists shrinks as the target's
+pull takes the vacuum's push off the lip. The grasp map ``G`` (6 x 6) is the adjoint taking contact
 wrenches to object-frame wrenches about the centre of mass::
 
     G = [[R, 0], [[d]x R, R]],   d = contact point - centre of mass,   R = contact frame.
@@ -179,16 +185,29 @@ class RingLimits:
         ``s pi r kappa / sqrt(2)``: bound on ``|tau_x|, |tau_y|`` in N m.
     vacuum : float
         ``V`` in newtons.
+    peel : float
+        ``eta r / sqrt(2)``: bound on ``|tau_x|, |tau_y|`` per newton of ``f_N``; 0 is no peel
+        limit (the paper's model).
     """
 
     tangential: np.ndarray
     torsional: np.ndarray
     elastic: float
     vacuum: float
+    peel: float = 0.0
 
     def take(self, index) -> RingLimits:
         """The limits of some rows."""
-        return RingLimits(self.tangential[index], self.torsional[index], self.elastic, self.vacuum)
+        return RingLimits(
+            self.tangential[index], self.torsional[index], self.elastic, self.vacuum, self.peel
+        )
+
+    def bending_bound(self, fn: np.ndarray) -> np.ndarray:
+        """Bound on ``|tau_x|, |tau_y|`` for normal forces ``fn``: the elastic limit, or the
+        smaller of it and the peel limit."""
+        if self.peel > 0:
+            return np.minimum(self.elastic, self.peel * np.maximum(fn, 0.0))
+        return np.full(np.shape(fn), self.elastic)
 
 
 def compute_ring_limits(cup: SuctionCup, friction) -> RingLimits:
@@ -200,6 +219,7 @@ def compute_ring_limits(cup: SuctionCup, friction) -> RingLimits:
         torsional=s * cup.radius_m * mu / np.sqrt(3.0),
         elastic=s * np.pi * cup.radius_m * cup.kappa / np.sqrt(2.0),
         vacuum=cup.vacuum_force_n,
+        peel=cup.peel_factor * cup.radius_m / np.sqrt(2.0),
     )
 
 
@@ -212,7 +232,15 @@ def project_ring(alpha: np.ndarray, limits: RingLimits) -> np.ndarray:
     ``(u0 + sum_S c_j |x_j|) / (1 + sum_S c_j^2)`` for the set S of clipped components; all 8
     candidates (and u = 0) are evaluated and the best is kept, which is exact because g is
     convex and its true minimiser is one of them.
+
+    With a peel limit the bending torques are bounded by ``min(e, p u)`` instead: five
+    components scale with ``u``, each clipped one either on its cone (``c_j u``) or, for the
+    torques, on the elastic box (no dependence on ``u``). ``g`` stays convex (``min`` of linear
+    functions is concave), so its minimiser is one of the 32 subset stationary points, ``u = 0``
+    or the kink ``u = e / p``.
     """
+    if limits.peel > 0:
+        return _project_ring_peel(alpha, limits)
     out = np.empty_like(alpha)
     e = limits.elastic
     out[:, 3] = np.clip(alpha[:, 3], -e, e)
@@ -230,6 +258,37 @@ def project_ring(alpha: np.ndarray, limits: RingLimits) -> np.ndarray:
     y = np.clip(alpha[:, [0, 1, 5]], -bound, bound)
     out[:, 0], out[:, 1], out[:, 5] = y[:, 0], y[:, 1], y[:, 2]
     # Keep f_z bit-exact where it was feasible, so that a feasible alpha projects onto itself.
+    out[:, 2] = np.where(u == u0, alpha[:, 2], u - limits.vacuum)
+    return out
+
+
+_SUBSETS5 = np.array(list(itertools.product((0.0, 1.0), repeat=5)))  # (32, 5)
+
+
+def _project_ring_peel(alpha: np.ndarray, limits: RingLimits) -> np.ndarray:
+    """:func:`project_ring` with the peel limit (``limits.peel > 0``)."""
+    cols = [0, 1, 5, 3, 4]
+    n = len(alpha)
+    x = np.abs(alpha[:, cols])  # (N, 5)
+    p, e = limits.peel, limits.elastic
+    c = np.stack(
+        [limits.tangential, limits.tangential, limits.torsional, np.full(n, p), np.full(n, p)],
+        axis=-1,
+    )
+    cap = np.array([np.inf, np.inf, np.inf, e, e])
+    u0 = alpha[:, 2] + limits.vacuum
+    num = u0[:, None] + (c * x) @ _SUBSETS5.T  # (N, 32)
+    den = 1.0 + (c * c) @ _SUBSETS5.T
+    cand = np.concatenate(
+        [np.maximum(num / den, 0.0), np.zeros((n, 1)), np.full((n, 1), e / p)], axis=1
+    )
+    bound = np.minimum(c[:, None, :] * cand[:, :, None], cap)  # (N, 34, 5)
+    gap = np.maximum(x[:, None, :] - bound, 0.0)
+    cost = (cand - u0[:, None]) ** 2 + np.sum(gap * gap, axis=2)
+    u = cand[np.arange(n), np.argmin(cost, axis=1)]
+    b = np.minimum(c * u[:, None], cap)
+    out = np.empty_like(alpha)
+    out[:, cols] = np.clip(alpha[:, cols], -b, b)
     out[:, 2] = np.where(u == u0, alpha[:, 2], u - limits.vacuum)
     return out
 
@@ -345,6 +404,10 @@ def _halfspace_distance(alpha: np.ndarray, limits: RingLimits) -> np.ndarray:
         ],
         axis=1,
     )
+    if limits.peel > 0:  # the peel half-spaces |tau| <= p f_N
+        p = limits.peel
+        peel = (np.abs(alpha[:, [3, 4]]) - p * fn[:, None]) / np.sqrt(1.0 + p * p)
+        gaps = np.concatenate([gaps, peel], axis=1)
     return np.maximum(gaps.max(axis=1), 0.0)
 
 
@@ -358,6 +421,8 @@ def ring_feasible(alpha: np.ndarray, limits: RingLimits) -> np.ndarray:
         & (np.abs(alpha[:, 5]) <= limits.torsional * fn)
         & (np.abs(alpha[:, 3]) <= limits.elastic)
         & (np.abs(alpha[:, 4]) <= limits.elastic)
+        & (np.abs(alpha[:, 3]) <= limits.peel * fn if limits.peel > 0 else True)
+        & (np.abs(alpha[:, 4]) <= limits.peel * fn if limits.peel > 0 else True)
     )
 
 
@@ -412,8 +477,9 @@ def solve_ring_qp(G, wrench, limits: RingLimits) -> tuple[np.ndarray, np.ndarray
     """Reference path: the ring-model QP posed directly for clarabel, one solve per grasp.
 
     ``min (1/2) alpha^T (2 G^T G) alpha + (2 G^T w)^T alpha`` subject to the 11 linear
-    inequalities ``A alpha <= b`` of the ring model (``s = b - A alpha`` in the nonnegative
-    cone). Slow; used to test the fast path and for multi-contact generalisations.
+    inequalities ``A alpha <= b`` of the ring model (15 with the peel limit; ``s = b - A alpha``
+    in the nonnegative cone). Slow; used to test the fast path and for multi-contact
+    generalisations.
 
     Returns
     -------
@@ -444,8 +510,13 @@ def solve_ring_qp(G, wrench, limits: RingLimits) -> tuple[np.ndarray, np.ndarray
             A[row, j], A[row + 1, j] = s2, -s2
             b[row] = b[row + 1] = s2 * e
         A[10, 2], b[10] = -1.0, V
+        if limits.peel > 0:  # +-tau_x - p f_z <= p V, same for tau_y
+            P = np.zeros((4, 6))
+            P[[0, 1], 3], P[[2, 3], 4] = (1.0, -1.0), (1.0, -1.0)
+            P[:, 2] = -limits.peel
+            A, b = np.vstack([A, P]), np.concatenate([b, np.full(4, limits.peel * V)])
         x = _solve_shifted(
-            clarabel, settings, G[i], wrench[i], A, b, [clarabel.NonnegativeConeT(11)], i
+            clarabel, settings, G[i], wrench[i], A, b, [clarabel.NonnegativeConeT(len(b))], i
         )
         alpha[i] = x
         residual[i] = float(np.sum((G[i] @ x + wrench[i]) ** 2))
