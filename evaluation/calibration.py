@@ -15,9 +15,9 @@ The search is coordinate descent from the paper's constants, from the judge's ph
 from the judge's holding limits (:data:`STARTS`): each pass sweeps one parameter at a time over
 its grid (:data:`GRID`) with the others at the best point so far, and keeps the value of highest
 AP on the fitting objects (ties: the earlier, i.e. the current value). The best point of all
-descents wins; then J is swept there as a cost-accuracy trade. The objects are split into fitting and
-held-out ones (per class, by a seeded shuffle); every grid point's AP is reported on both, the
-choice uses the fitting objects only.
+descents wins; then J is swept there as a cost-accuracy trade. The objects are split into
+fitting and held-out ones (per class, by a seeded shuffle); every grid point's AP is reported on
+both, the choice uses the fitting objects only.
 
 Nothing here imports the judge (``evaluation.sim``): the trials are data.
 """
