@@ -49,8 +49,12 @@ _RECORD_QUEUE = None
 
 
 def _init_worker(queue) -> None:
-    """Process-pool initializer (top level, so spawn can import it)."""
+    """Process-pool initializer (top level, so spawn can import it). The worker exits with the
+    evaluating process, so a killed run leaves no worker behind."""
+    from suctionkit.workers import exit_with_parent
+
     global _RECORD_QUEUE
+    exit_with_parent()
     _RECORD_QUEUE = queue
 
 

@@ -802,6 +802,11 @@ def _run_local(specs, tasks, config_dict, out_dir, workers, on_result):
 
 
 def _init_worker() -> None:
+    """Pool initializer: one thread per worker, quiet Open3D, and exit with the parent (the
+    forkserver, which exits with the generating process), so a killed run leaves no worker."""
+    from suctionkit.workers import exit_with_parent
+
+    exit_with_parent()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     try:
         import open3d as o3d
