@@ -306,3 +306,22 @@ def test_recorded_paths_are_relative_and_keep_a_symlinks_name(tmp_path, monkeypa
     assert _portable("results/trials90") == "results/trials90"
     assert _portable(work / "results" / "own") == "results/own"
     assert _portable(target) == "elsewhere/trials90"
+
+
+def test_a_target_mass_floor_lifts_light_objects_only(tmp_path):
+    from suctionkit.contact.model import ContactModel, load_contact_model
+    from suctionkit.dataset.generate import DatasetConfig, compute_robust_arguments
+
+    path = tmp_path / "floor.json"
+    path.write_text(json.dumps({"mass_kg": "object", "min_mass_kg": 0.25}))
+    model = load_contact_model(path)
+    light, heavy = types.SimpleNamespace(mass_kg=0.1), types.SimpleNamespace(mass_kg=0.4)
+    assert model.target_mass_kg(light) == 0.25 and model.target_mass_kg(heavy) == 0.4
+    assert ContactModel(mass_kg=0.1, min_mass_kg=0.3).target_mass_kg(heavy) == 0.3
+    assert ContactModel().target_mass_kg(light) == 0.1  # no floor by default
+    assert ContactModel.from_dict(model.to_dict()) == model
+    config = DatasetConfig(contact_model=model.to_dict())
+    assert compute_robust_arguments(light, config)["mass_kg"] == 0.25
+    for bad in (-0.1, float("inf"), "heavy", True):
+        with pytest.raises(ConfigError, match="min_mass_kg"):
+            ContactModel(min_mass_kg=bad)

@@ -9,7 +9,7 @@ A contact-model file is JSON, either a ``calibration.json`` written by ``suction
 (its ``best.contact_model`` is used) or a plain object with any of the keys::
 
     {"cup": {SuctionCup fields}, "perturbations": {Perturbations fields},
-     "mass_kg": 1.0 | "object", "num_samples": 10}
+     "mass_kg": 1.0 | "object", "min_mass_kg": 0.0, "num_samples": 10}
 
 Keys left out keep their defaults; an unknown key, at the top or inside ``cup`` /
 ``perturbations``, is a :class:`~suctionkit.errors.ConfigError` naming the known ones.
@@ -45,6 +45,11 @@ class ContactModel:
         :data:`suctionkit.constants.DEFAULT_TARGET_MASS`) is each object's own mass.
     num_samples : int
         J, perturbed samples per grasp (20, the calibration's best point; the authors' 10).
+    min_mass_kg : float
+        A floor under the target mass (0: none). With ``mass_kg="object"`` a label is
+        computed for ``max(own mass, floor)``: a light object is then only held where a grasp
+        would also hold the floor's mass, which a network that cannot see the mass can learn,
+        while a heavy object keeps its own, stricter target.
 
     The defaults are the calibrated model (:data:`suctionkit.cup.CALIBRATION_RUN`).
     """
@@ -53,6 +58,7 @@ class ContactModel:
     perturbations: Perturbations = field(default_factory=Perturbations)
     mass_kg: float | str = DEFAULT_TARGET_MASS
     num_samples: int = 20
+    min_mass_kg: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.cup, SuctionCup):
@@ -71,13 +77,22 @@ class ContactModel:
                 f"ContactModel.mass_kg={self.mass_kg!r} must be a positive finite number of "
                 "kilograms or 'object' (each object's own mass)"
             )
+        floor = self.min_mass_kg
+        if isinstance(floor, bool) or not isinstance(floor, (int, float)) or not (
+            0 <= float(floor) < float("inf")
+        ):
+            raise ConfigError(
+                f"ContactModel.min_mass_kg={floor!r} must be a finite number of kilograms >= 0"
+            )
         j = self.num_samples
         if isinstance(j, bool) or not isinstance(j, int) or j < 1:
             raise ConfigError(f"ContactModel.num_samples={j!r} must be an integer >= 1")
 
     def target_mass_kg(self, obj) -> float:
-        """The target mass for ``obj`` (its own mass when ``mass_kg == "object"``)."""
-        return float(obj.mass_kg) if self.mass_kg == "object" else float(self.mass_kg)
+        """The target mass for ``obj``: its own mass when ``mass_kg == "object"``, and at least
+        :attr:`min_mass_kg`."""
+        mass = float(obj.mass_kg) if self.mass_kg == "object" else float(self.mass_kg)
+        return max(mass, float(self.min_mass_kg))
 
     def to_dict(self) -> dict:
         """JSON-ready fields (nested dicts for the cup and the perturbations)."""
@@ -88,6 +103,7 @@ class ContactModel:
             "perturbations": pert,
             "mass_kg": self.mass_kg,
             "num_samples": self.num_samples,
+            "min_mass_kg": self.min_mass_kg,
         }
 
     @classmethod
