@@ -5,13 +5,13 @@ named in each record; test-set objects are refused as ``suctionkit calibrate`` r
 keeps the grasps the judge sealed (outcome ``success``, ``dropped_lifting`` or
 ``dropped_transport``). For each planner it tabulates the drop rate by object mass and by the
 horizontal distance from the grasp point to the centre of mass, gives the area under the ROC
-curve of mass, offset, mass times offset and the height of the centre of mass under the cup as
-predictors of a drop, and how well the shipped contact model's Q (``ContactModel()``,
-recomputed for every grasp in its executed pose) ranks holds above drops (average precision,
-with the hold rate as the AP of a random ranking), and per mass bin and outcome the quality
-each planner recorded (``gqcnn``: its network's prediction) against that model's Q at J = 40,
-the label the network learns. ``PATH=TAG`` names the run a file came
-from (two runs of one planner with other weights)::
+curve of mass, offset, mass times offset, the height of the centre of mass under the cup and the
+peak tilt of the judge's bellow (:func:`bellow_swing`) as predictors of a drop, and how well the
+shipped contact model's Q (``ContactModel()``, recomputed for every grasp in its executed pose)
+ranks holds above drops (average precision, with the hold rate as the AP of a random ranking),
+and per mass bin and outcome the quality each planner recorded (``gqcnn``: its network's
+prediction) against that model's Q at J = 40, the label the network learns. ``PATH=TAG`` names
+the run a file came from (two runs of one planner with other weights)::
 
     python scripts/drops_by_mass.py results/val6-lateral-pc/trials.jsonl \\
         results/val6-physical/trials.jsonl=physical \\
@@ -103,12 +103,32 @@ def read_sealed(paths, classes) -> list[dict]:
     return rows
 
 
+def bellow_swing(mass, offset, depth):
+    """The judge's bellow as a pendulum, quasi-statically: the tilt that balances the offset's
+    torque, ``m g d / K``, plus twice the tilt the transport's sideways acceleration holds,
+    ``2 m a h / K`` (an undamped step response overshoots to twice its rest), with the
+    pendulum's stiffness ``K = k + m g h`` (bellow tilt stiffness ``k``, centre of mass ``h``
+    under the lip). Returns the peak tilt (radians) and the judge's tilt stop (radians); the
+    judge's own values, read from its configuration (docs/judge.md)."""
+    from evaluation.sim.judge import JudgeConfig
+    from evaluation.sim.tool import SuctionToolConfig
+    from suctionkit.constants import GRAVITY_M_S2
+
+    tool, judge = SuctionToolConfig(), JudgeConfig()
+    stiffness = tool.bellow_tilt_stiffness_nm_rad + mass * GRAVITY_M_S2 * depth
+    peak = (
+        mass * GRAVITY_M_S2 * offset + 2.0 * mass * judge.transport_accel_m_s2 * depth
+    ) / stiffness
+    return peak, np.radians(tool.bellow_max_tilt_deg)
+
+
 def tabulate(rows: list[dict]) -> dict:
     """Drop rates by mass bin and by (mass, offset) bin, and the predictors' ROC AUC."""
     mass = np.array([r["mass_kg"] for r in rows])
     offset = np.array([r["offset_m"] for r in rows])
     depth = np.array([r["com_depth_m"] for r in rows])
     dropped = np.array([r["dropped"] for r in rows])
+    peak, stop = bellow_swing(mass, offset, np.abs(depth))
     by_mass, by_both = {}, defaultdict(dict)
     for lo, hi in zip(MASS_BINS_KG[:-1], MASS_BINS_KG[1:]):
         k = (mass >= lo) & (mass < hi)
@@ -137,6 +157,11 @@ def tabulate(rows: list[dict]) -> dict:
             "offset": _auc(offset, dropped),
             "mass_times_offset": _auc(mass * offset, dropped),
             "com_depth": _auc(depth, dropped),
+            "bellow_peak_tilt": _auc(peak, dropped),
+        },
+        "bellow_peak_tilt_past_stop": {
+            "dropped": _rate(peak[dropped] > stop),
+            "held": _rate(peak[~dropped] > stop),
         },
     }
 
