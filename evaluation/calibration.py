@@ -53,6 +53,7 @@ PAPER = {
     "torque_scaling": 1000.0,
     "wrench_epsilon": 1e-3,
     "peel_factor": 0.0,
+    "bellow_stop_rad": 0.0,
     "friction_mean": 0.5,
     "perturbation_scale": 1.0,
     "lateral_accel_m_s2": 0.0,
@@ -69,6 +70,7 @@ GRID = {
     "torque_scaling": (100.0, 300.0, 1000.0, 3000.0),
     "wrench_epsilon": (1e-6, 1e-5, 1e-4, 1e-3, 1e-2),
     "peel_factor": (0.0, 0.25, 0.5, 1.0, 2.0),
+    "bellow_stop_rad": (0.0, 0.175, 0.262, 0.349, 0.436, 0.524),
     "friction_mean": (0.3, 0.5, 0.7, 0.9),
     "perturbation_scale": (0.0, 0.5, 1.0, 2.0),
     "lateral_accel_m_s2": (0.0, 1.5, 3.0, 6.0, 9.0, 12.0),
@@ -77,6 +79,7 @@ GRID = {
 """Values swept per parameter (coordinate descent). 12.4 N is the judge's p*A (70 kPa over the
 15 mm cup's area); V runs down to 3 N because the two-start calibration's 6 N sat on the grid's
 lower edge (the wider grid keeps 6 N: ``docs/results/calibration_grid_checks.json``);
+``bellow_stop_rad`` is the bellow-swing check (10-30 degrees; ``SuctionCup.bellow_stop_rad``);
 ``wrench_epsilon`` is the paper's epsilon, the QP residual below which a wrench counts as
 resisted (``SuctionCup.wrench_epsilon``); ``perturbation_scale`` multiplies the grasp and object
 translation and rotation standard deviations together; ``lateral_accel_m_s2`` is the horizontal
@@ -96,11 +99,13 @@ JUDGE_LIMITS = {
     "wrench_epsilon": 1e-6,
     "kappa": 0.02,
     "lateral_accel_m_s2": 3.0,
+    "bellow_stop_rad": 0.349,
 }
 """The third starting point: the judge's own holding limits written in the contact model's
 terms (docs/judge.md): the lip's peel limit ``eta r N`` with eta = 1, an exact QP decision
 (epsilon 1e-6), an elastic limit out of the way (kappa 0.02 gives 0.33 N m) and the judge's
-sideways transport acceleration of 3 m/s^2, on ``PHYSICAL``'s vacuum force and own mass. The
+sideways transport acceleration of 3 m/s^2 and its bellow's 20 degree stop
+(``SuctionCup.bellow_stop_rad``), on ``PHYSICAL``'s vacuum force and own mass. The
 peel limit only binds with a small epsilon (the authors' 1e-3 lets 0.03 N m through), a
 coupled move that neither other start reaches one parameter at a time."""
 
@@ -119,6 +124,7 @@ CUP_KEYS = (
     "torque_scaling",
     "wrench_epsilon",
     "peel_factor",
+    "bellow_stop_rad",
 )
 SCALED_PERTURBATIONS = (
     "grasp_point_m",

@@ -225,3 +225,68 @@ def test_large_batches_are_processed_in_blocks(box, cup, monkeypatch):
     assert np.all(res.quality[1::2] == 0.0)  # the edge grasps, in every block
     assert res.quality[0::2].mean() > 0.6  # the centre grasps
     assert np.all(res.nominal_sealed[0::2]) and not np.any(res.nominal_sealed[1::2])
+
+
+def test_bellow_swing_holds_a_slab_only_while_it_stays_short_of_the_stop():
+    """A slab of mass m held on its top face d from its centre of mass, h = 12.5 mm above it,
+    hangs from the bellow as a pendulum of stiffness K = k + m g h. It is carried iff the
+    offset's torque plus twice the transport's, m g d + 2 m a h, stays within stop * K: up to
+    3.8 mm for 0.5 kg and 14.5 mm for 0.2 kg at the judge's k = 0.1 N m/rad, a = 3 m/s^2 and
+    a 20 degree stop. The QP's limits are out of the way, so only the swing decides."""
+    import trimesh
+
+    from suctionkit.constants import GRAVITY_M_S2
+    from suctionkit.contact.robust import Perturbations, compute_robustness
+    from suctionkit.cup import SuctionCup
+    from suctionkit.grasp import SuctionGrasps
+    from suctionkit.mesh import create_object
+
+    offsets = np.arange(0.0, 0.03, 0.0002)
+    grasps = SuctionGrasps(
+        np.c_[offsets, np.zeros_like(offsets), np.full_like(offsets, 0.0125)],
+        np.tile([0.0, 0.0, -1.0], (len(offsets), 1)),
+        "object",
+    )
+    stop = np.radians(20.0)
+    cup = SuctionCup(vacuum_force_n=250.0, kappa=1.0, bellow_stop_rad=stop)
+    limits = []
+    for mass in (0.5, 0.2):
+        slab = create_object(
+            trimesh.creation.box((0.2, 0.13, 0.025)), name="slab", mass_kg=mass,
+            compute_poses=False,
+        )  # fmt: skip
+
+        def held(c, slab=slab, mass=mass):
+            return compute_robustness(
+                slab, grasps, cup=c, num_samples=1, rng=np.random.default_rng(0),
+                perturbations=Perturbations.none(friction=0.9), T_world_object=np.eye(4),
+                mass_kg=mass,
+            ).quality > 0.5  # fmt: skip
+
+        weight, h = mass * GRAVITY_M_S2, 0.0125
+        d_limit = (stop * (0.1 + weight * h) - 2 * mass * 3.0 * h) / weight
+        limits.append(round(d_limit * 1000, 1))
+        swing = held(cup)
+        assert swing[offsets <= d_limit - 1e-4].all() and not swing[offsets > d_limit + 1e-4].any()
+        assert held(cup.replace(bellow_stop_rad=0.0)).all()  # off: the paper's model holds all
+    assert limits == [3.8, 14.5]
+
+
+def test_swing_check_refuses_an_inverted_pendulum_and_bad_settings():
+    from suctionkit.contact.robust import swing_clears_stop
+    from suctionkit.cup import SuctionCup
+    from suctionkit.errors import ConfigError
+
+    cup = SuctionCup(bellow_stop_rad=0.35)
+    down = np.array([[0.0, 0.0, -1.0]] * 3)
+    contact = np.zeros((3, 3))
+    com = np.array([[0.0, 0.0, -0.02], [0.0, 0.0, 0.02], [0.0, 0.0, 0.02]])  # below, above x2
+    ok = swing_clears_stop(contact, com, down, np.array([0.2, 0.2, 1.0]), cup)
+    # Below the cup: stable. Above it: 0.2 kg is held up by the bellow (K = 0.1 - 0.04 > 0,
+    # and 2 m a h = 0.024 > 0.35 K = 0.021: swings into the stop), 1 kg tips over (K < 0).
+    assert ok.tolist() == [True, False, False]
+    assert swing_clears_stop(contact, com, down, np.array([0.05] * 3), cup)[1]
+    for bad in ({"bellow_stop_rad": -0.1}, {"bellow_stop_rad": 2.0},
+                {"bellow_stiffness_nm_rad": 0.0}, {"swing_accel_m_s2": -1.0}):  # fmt: skip
+        with pytest.raises(ConfigError):
+            SuctionCup(**bad)

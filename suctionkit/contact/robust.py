@@ -290,6 +290,10 @@ def _robust_block(obj, grasps, cup, j, rng, pert, gravity, mass_kg) -> RobustRes
     nominal_valid = core.valid[:n]
     sealed = core.sealed[n:]
     resisted = _resists(core, n, sealed, com_s, force, mu, cup)
+    if cup.bellow_stop_rad > 0:
+        resisted &= swing_clears_stop(
+            core.contact_points[n:], com_s, g_s, weight[:, 0] / GRAVITY_M_S2, cup
+        )
     success = (sealed & resisted).reshape(n, j)
     quality = np.where(nominal_valid, success.mean(axis=1), 0.0)
     seal_fraction = np.where(nominal_valid, sealed.reshape(n, j).mean(axis=1), 0.0)
@@ -302,6 +306,36 @@ def _robust_block(obj, grasps, cup, j, rng, pert, gravity, mass_kg) -> RobustRes
         nominal_max_stretch=core.max_stretch[:n],
         num_samples=j,
     )
+
+
+def swing_clears_stop(contact_points, center_of_mass, gravity, mass_kg, cup) -> np.ndarray:
+    """(M,) bool: the object, hanging from the bellow at the contact point, stays short of the
+    bellow's stop (:attr:`SuctionCup.bellow_stop_rad`).
+
+    With ``h`` the depth of the centre of mass under the contact point along gravity and ``d``
+    its horizontal offset, the pendulum's stiffness is ``K = k + m g h`` and its peak tilt
+    ``(m g d + 2 m a |h|) / K``: the tilt that balances the offset, plus twice the tilt that
+    the sideways acceleration ``a`` holds. A centre of mass above the contact point with
+    ``K <= 0`` tips over. Rows with a non-finite contact point are False.
+
+    Parameters
+    ----------
+    contact_points, center_of_mass : (M, 3) float
+    gravity : (M, 3) float
+        Gravity's direction in the same frame (normalised here).
+    mass_kg : (M,) float
+    cup : SuctionCup
+    """
+    g_hat = gravity / np.linalg.norm(gravity, axis=1, keepdims=True)
+    r = np.asarray(center_of_mass, float) - np.asarray(contact_points, float)
+    h = np.sum(r * g_hat, axis=1)
+    d = np.linalg.norm(r - h[:, None] * g_hat, axis=1)
+    weight = np.asarray(mass_kg, float) * GRAVITY_M_S2
+    stiffness = cup.bellow_stiffness_nm_rad + weight * h
+    torque = weight * d + 2.0 * weight / GRAVITY_M_S2 * cup.swing_accel_m_s2 * np.abs(h)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ok = (stiffness > 0) & (torque <= cup.bellow_stop_rad * stiffness)
+    return ok & np.all(np.isfinite(r), axis=1)
 
 
 def _horizontal(gravity: np.ndarray, rng: np.random.Generator) -> np.ndarray:
