@@ -91,7 +91,13 @@ class SuctionCup(ConfigMixin):
     ``k + m g h`` (``d`` the horizontal offset and ``h`` the depth of the centre of mass under
     the contact point, along gravity). Checked per perturbed sample in the robust metric. 0
     turns it off (the paper's model), the default. The judge's closed-form peak tilt predicts
-    its validation drops with a ROC AUC of 0.989 (docs/results/validation_drops_by_mass.json)."""
+    its validation policies' drops with a ROC AUC of 0.989
+    (docs/results/validation_drops_by_mass.json), but past its stop the judge's lip still holds
+    a light object; the calibration with this check in the grid
+    (docs/results/calibration_swing.json, ``suctionkit calibrate results/trials90
+    results/val6-lateral-pc results/val6-cr results/val6-physical --out results/calib-swing``)
+    chose 30 degrees, the grid's edge, at the same held-out AP as without it (0.861), so it
+    stays off."""
     bellow_stiffness_nm_rad: float = 0.1
     """``k``, the bellow's tilt stiffness for :attr:`bellow_stop_rad` (the judge's assumption,
     docs/judge.md)."""
