@@ -414,15 +414,14 @@ def _halfspace_distance(alpha: np.ndarray, limits: RingLimits) -> np.ndarray:
 def ring_feasible(alpha: np.ndarray, limits: RingLimits) -> np.ndarray:
     """(N,) bool: contact wrenches ``(N, 6)`` that satisfy every ring constraint exactly."""
     fn = alpha[:, 2] + limits.vacuum
+    bending = limits.bending_bound(fn)
     return (
         (fn >= 0.0)
         & (np.abs(alpha[:, 0]) <= limits.tangential * fn)
         & (np.abs(alpha[:, 1]) <= limits.tangential * fn)
         & (np.abs(alpha[:, 5]) <= limits.torsional * fn)
-        & (np.abs(alpha[:, 3]) <= limits.elastic)
-        & (np.abs(alpha[:, 4]) <= limits.elastic)
-        & (np.abs(alpha[:, 3]) <= limits.peel * fn if limits.peel > 0 else True)
-        & (np.abs(alpha[:, 4]) <= limits.peel * fn if limits.peel > 0 else True)
+        & (np.abs(alpha[:, 3]) <= bending)
+        & (np.abs(alpha[:, 4]) <= bending)
     )
 
 
