@@ -174,17 +174,25 @@ def _rate(values: np.ndarray) -> float | None:
     return round(float(values.mean()), 3) if len(values) else None
 
 
-def contact_model_ranking(rows: list[dict], parameters: dict | None = None) -> dict:
-    """AP and Spearman of a contact model's Q for hold against drop on ``rows``: the shipped
-    model, or the grid point ``parameters`` of ``suctionkit calibrate``."""
+def load_sealed_trials(rows: list[dict]):
+    """``rows`` as calibration trials (one row per execution, also across runs; each tagged
+    with its planner, so ``trials.reference`` is keyed by the tagged name), and their objects."""
     import tempfile
 
     with tempfile.TemporaryDirectory() as tmp:
         sealed = Path(tmp) / "sealed.jsonl"
         with sealed.open("w") as f:
-            for i, r in enumerate(rows):  # one row per execution, also across runs
-                f.write(json.dumps({**r["record"], "trial": i}) + "\n")
+            for i, r in enumerate(rows):
+                rec = {**r["record"], "planner": r["planner"], "trial": i}
+                f.write(json.dumps(rec) + "\n")
         trials, models, _ = load_calibration_trials([sealed])
+    return trials, models
+
+
+def contact_model_ranking(rows: list[dict], parameters: dict | None = None) -> dict:
+    """AP and Spearman of a contact model's Q for hold against drop on ``rows``: the shipped
+    model, or the grid point ``parameters`` of ``suctionkit calibrate``."""
+    trials, models = load_sealed_trials(rows)
     q, _ = compute_qualities(trials, models, parameters or _shipped_parameters())
     return {
         **score(q, trials.success),
@@ -199,15 +207,7 @@ def network_against_label(rows: list[dict], num_samples: int = 40) -> dict:
     ``num_samples`` samples (the label the network was trained to predict). Everything is read
     in the calibration trials' own row order (sorted by object), each row tagged with its
     planner."""
-    import tempfile
-
-    with tempfile.TemporaryDirectory() as tmp:
-        sealed = Path(tmp) / "sealed.jsonl"
-        with sealed.open("w") as f:
-            for i, r in enumerate(rows):
-                rec = {**r["record"], "planner": r["planner"], "trial": i}
-                f.write(json.dumps(rec) + "\n")
-        trials, models, _ = load_calibration_trials([sealed])
+    trials, models = load_sealed_trials(rows)
     parameters = {**_shipped_parameters(), "num_samples": num_samples}
     label, _ = compute_qualities(trials, models, parameters)
     mass = np.array([models[o["key"]].mass_kg for o in trials.objects])[trials.object_index]
