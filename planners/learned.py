@@ -63,11 +63,40 @@ BATCH = 1024
 """Thumbnails per network call."""
 
 
+ENSEMBLE_SEPARATOR = "+"
+"""Joins checkpoints into an ensemble in a ``weights`` string (``weights=a+b+c``)."""
+
+
+def _is_weights(v) -> bool:
+    if v is None or isinstance(v, os.PathLike):
+        return True
+    if isinstance(v, str):
+        return all(part.strip() for part in v.split(ENSEMBLE_SEPARATOR))
+    if isinstance(v, (list, tuple)):
+        return len(v) > 0 and all(
+            isinstance(x, os.PathLike) or (isinstance(x, str) and x.strip()) for x in v
+        )
+    return False
+
+
 def _weights_constraint() -> Constraint:
     return Constraint(
-        lambda v: v is None or isinstance(v, (str, os.PathLike)),
-        "None (the shipped model) or a checkpoint path (NAME.safetensors / NAME.json / NAME)",
+        _is_weights,
+        "None (the shipped model), a checkpoint path (NAME.safetensors / NAME.json / NAME) or "
+        f"a shipped model's name, or an ensemble of them: a list, or names joined by "
+        f"{ENSEMBLE_SEPARATOR!r}",
     )
+
+
+def split_weights(weights) -> list:
+    """The checkpoints of a ``weights`` value: one for a path or name, several for a list or a
+    string joined by :data:`ENSEMBLE_SEPARATOR` (``"gqcnn-dn3-centroid-lateral+runs/x/model"``).
+    """
+    if isinstance(weights, (list, tuple)):
+        return list(weights)
+    if isinstance(weights, str) and ENSEMBLE_SEPARATOR in weights:
+        return [part.strip() for part in weights.split(ENSEMBLE_SEPARATOR)]
+    return [weights]
 
 
 _lock = threading.Lock()
@@ -284,35 +313,59 @@ class LearnedPlanner(Planner):
         with torch_threads(self.num_threads):
             return super().rank(obs, grasps)
 
-    def weights_path(self) -> Path:
-        """The checkpoint this planner uses: the shipped default when ``weights`` is None, a
-        shipped model when it is one's name (``weights=gqcnn-dn3``), else the path given."""
+    def weights_paths(self) -> list[Path]:
+        """The checkpoints this planner uses, one per ensemble member: the shipped default when
+        ``weights`` is None, a shipped model where an entry is one's name (``weights=gqcnn-dn3``),
+        else the path given."""
         from suctionkit.learn import SHIPPED_MODELS, shipped_model_path
 
         if self.weights is None:
-            return shipped_model_path(self.default_weights)
-        if str(self.weights) in SHIPPED_MODELS and not Path(self.weights).exists():
-            return shipped_model_path(str(self.weights))
-        return Path(self.weights)
+            return [shipped_model_path(self.default_weights)]
+        paths = []
+        for w in split_weights(self.weights):
+            if str(w) in SHIPPED_MODELS and not Path(w).exists():
+                paths.append(shipped_model_path(str(w)))
+            else:
+                paths.append(Path(w))
+        return paths
+
+    def weights_path(self) -> Path:
+        """The checkpoint this planner uses (the first member of an ensemble)."""
+        return self.weights_paths()[0]
+
+    def models(self) -> list:
+        """``[(fused network, model card), ...]``, one per ensemble member, each loaded once per
+        checkpoint file."""
+        return [load_planner_model(p) for p in self.weights_paths()]
 
     def model(self):
-        """``(fused network, model card)``, loaded once per checkpoint file."""
-        return load_planner_model(self.weights_path())
+        """``(fused network, model card)`` of the first checkpoint, loaded once per file."""
+        return self.models()[0]
+
+    def qualities(self, obs: Observation, context: LearnedContext, grasps) -> np.ndarray:
+        """Predicted success (N,) of camera-frame ``grasps``: the network's, or the mean of an
+        ensemble's members (each with its own inputs and normalisation; members that read the
+        same inputs share one set of thumbnails)."""
+        inputs = {}
+        total = np.zeros(len(grasps))
+        members = self.models()
+        for model, _ in members:
+            spec = model.spec
+            key = (spec.crop_px, spec.input_px, tuple(spec.pose_inputs))
+            if key not in inputs:
+                inputs[key] = network_inputs(
+                    obs, grasps, spec.crop_px, spec.input_px, spec.pose_inputs,
+                    **context.compute_objects_at(grasps.points),
+                )  # fmt: skip
+            total += predict_qualities(model, *inputs[key])
+        return total / len(members)
 
     def _prepare(self, obs: Observation) -> LearnedContext:
-        self.model()  # fail early (missing torch or weights), before any image work
+        self.models()  # fail early (missing torch or weights), before any image work
         return compute_candidate_field(obs, self.max_approach_angle_deg, self.margin_px)
 
     def _score(self, obs, context: LearnedContext, grasps):
-        model, _ = self.model()
-        camera = obs.to_frame(grasps, "camera")
-        spec = model.spec
-        thumbs, poses = network_inputs(
-            obs, camera, spec.crop_px, spec.input_px, spec.pose_inputs,
-            **context.compute_objects_at(camera.points),
-        )  # fmt: skip
-        q = predict_qualities(model, thumbs, poses)
-        return q, {}
+        return self.qualities(obs, context, obs.to_frame(grasps, "camera")), {}
 
     def thumbnails(self, obs: Observation, grasps: SuctionGrasps) -> np.ndarray:
         """The thumbnails (N, 32, 32) float32 the network sees for ``grasps`` (for display)."""
@@ -408,8 +461,6 @@ class GQCNNPlanner(LearnedPlanner):
 
         if context.is_empty:
             return SuctionGrasps.empty("camera")
-        model, _ = self.model()
-        spec = model.spec
         ok_rows, ok_cols = np.nonzero(context.ok)
         n = min(self.num_seed_samples, len(ok_rows))
         pick = rng.choice(len(ok_rows), size=n, replace=False)
@@ -421,11 +472,7 @@ class GQCNNPlanner(LearnedPlanner):
         positions = np.stack([cols, rows], axis=1).astype(np.float64)
         h, w = context.ok.shape
         for _ in range(int(self.num_iters)):
-            thumbs, poses = network_inputs(
-                obs, grasps, spec.crop_px, spec.input_px, spec.pose_inputs,
-                **context.compute_objects_at(grasps.points),
-            )  # fmt: skip
-            q = predict_qualities(model, thumbs, poses)
+            q = self.qualities(obs, context, grasps)
             num_elite = max(1, int(np.ceil(self.gmm_refit_p * len(q))))
             elite = np.argsort(-q, kind="stable")[:num_elite]
             features = positions[elite]
@@ -582,7 +629,14 @@ class FCGQCNNPlanner(LearnedPlanner):
 
     def fc_model(self):
         """The fully convolutional form of the checkpoint's network (cached)."""
-        return _fully_convolutional(self.weights_path())
+        paths = self.weights_paths()
+        if len(paths) > 1:
+            raise ValueError(
+                f"{self._label()}: weights={self.weights!r} names {len(paths)} checkpoints; the "
+                "fully convolutional policy runs one network (ensembles are for the "
+                "cross-entropy planners such as gqcnn)"
+            )
+        return _fully_convolutional(paths[0])
 
     def _prepare(self, obs: Observation) -> LearnedContext:
         ctx = super()._prepare(obs)

@@ -26,13 +26,13 @@ from suctionkit.learn import (  # noqa: E402
     symmetrize,
     train,
 )
-from suctionkit.learn.networks import count_macs, count_parameters  # noqa: E402
+from suctionkit.learn.networks import count_macs, count_parameters, get_architecture  # noqa: E402
 
 # Small batches: one thread is faster, and two threads stall on a loaded 2-core machine.
 torch.set_num_threads(1)
 
 
-def make_tiny_dataset(root, n=600, seed=0, per_file=100, noise=None):
+def make_tiny_dataset(root, n=600, seed=0, per_file=100, noise=None, crop_px=96):
     """Planar thumbnails; a depth step through the grasp column makes a bad grasp.
 
     Written with suctionkit.dataset.write_dataset in the authors' layout, with image-wise and
@@ -76,7 +76,7 @@ def make_tiny_dataset(root, n=600, seed=0, per_file=100, noise=None):
     }
     config = {"label_threshold": 0.2, "preset": "tiny-test"}
     if noise is not None:  # as our generator records it
-        config["generation"] = {"config": {"noise": noise, "crop_px": 96, "out_px": 32}}
+        config["generation"] = {"config": {"noise": noise, "crop_px": crop_px, "out_px": 32}}
     write_dataset(root, arrays, config, datapoints_per_file=per_file, splits=splits)
     (root / "README.md").write_text("# tiny test dataset\n")
     return root
@@ -359,6 +359,19 @@ def test_training_refuses_bad_input(tiny_dataset, tmp_path):
     write_dataset(tmp_path / "bad", {"hand_poses": np.zeros((4, 7), np.float32)})
     with pytest.raises(ConfigError, match="lacks the field"):
         train(tmp_path / "bad", tmp_path / "run2", TrainConfig(epochs=1))
+
+
+def test_training_refuses_thumbnails_of_another_crop(tmp_path):
+    """A planner cuts ``spec.crop_px`` px crops down to 32 px; a network trained on thumbnails of
+    another crop would see every object at the wrong size, so training refuses the pair."""
+    fine = make_tiny_dataset(tmp_path / "fine", n=200, noise="none", crop_px=48)
+    refused = r"48 px crops.*'gqcnn-cpu-of' reads 32 px thumbnails of 96"
+    with pytest.raises(ConfigError, match=refused):
+        train(fine, tmp_path / "run", TrainConfig(epochs=1, num_threads=1))
+    assert get_architecture("gqcnn-cpu-of-c48").crop_px == 48
+    assert get_architecture("gqcnn-cpu-of-c48").pose_inputs == get_architecture(
+        "gqcnn-cpu-of-c"
+    ).pose_inputs
 
 
 def test_cli_train_records_the_command_and_exports(tiny_dataset, tmp_path, capsys):

@@ -354,3 +354,42 @@ def test_cem_final_samples_stay_spread_over_distinct_pixels(random_weights, obs)
         # Every candidate lies on a qualifying object pixel (the authors' segmask filter).
         assert context.ok[pixels[:, 1] - v0, pixels[:, 0] - u0].all()
     assert np.median(counts) >= 8, f"distinct pixels of the last 50 draws per seed: {counts}"
+
+
+@pytest.fixture(scope="module")
+def other_weights(tmp_path_factory):
+    """A second random network with other weights and normalisation, for ensembles."""
+    from suctionkit.learn import GQCNN, save_model
+
+    torch.manual_seed(1)
+    model = GQCNN("gqcnn-cpu")
+    model.set_normalization(0.55, 0.03, [0.5, 0.0], [0.06, 0.25])
+    path = tmp_path_factory.mktemp("weights2") / "other"
+    save_model(path, model)
+    return str(path)
+
+
+def test_an_ensemble_scores_the_mean_of_its_members(random_weights, other_weights, obs):
+    """``weights=a+b`` (or a list) ranks grasps by the mean of the members' predictions, each
+    member with its own normalisation; an ensemble of one network twice is that network."""
+    grasps = GQCNNPlanner(weights=random_weights).plan(obs, rng=0).candidates
+    qa = GQCNNPlanner(weights=random_weights).rank(obs, grasps)[1]
+    qb = GQCNNPlanner(weights=other_weights).rank(obs, grasps)[1]
+    assert not np.allclose(qa, qb)
+    both = GQCNNPlanner(weights=f"{random_weights}+{other_weights}")
+    assert both.weights_paths() == [Path(random_weights), Path(other_weights)]
+    assert np.allclose(both.rank(obs, grasps)[1], (qa + qb) / 2, atol=1e-9)
+    listed = GQCNNPlanner(weights=[other_weights, random_weights]).rank(obs, grasps)[1]
+    assert np.allclose(listed, (qa + qb) / 2, atol=1e-9)
+    twice = GQCNNPlanner(weights=[random_weights, random_weights]).plan(obs, rng=3)
+    once = GQCNNPlanner(weights=random_weights).plan(obs, rng=3)
+    assert np.array_equal(twice.candidates.points, once.candidates.points)
+
+
+def test_ensemble_weights_are_validated_and_fc_refuses_them(random_weights):
+    for bad in ("a++b", "+a", [], ["a", ""], 3):
+        with pytest.raises(ValueError, match="weights"):
+            GQCNNPlanner(weights=bad).plan(create_test_observation(rng=np.random.default_rng(0)))
+    fc = FCGQCNNPlanner(weights=[random_weights, random_weights])
+    with pytest.raises(ValueError, match="one network"):
+        fc.fc_model()

@@ -56,6 +56,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="most probable stable poses per object",
     )
     gen.add_argument("--images-per-pose", type=positive_int, metavar="K")
+    gen.add_argument(
+        "--crop-px",
+        type=positive_int,
+        metavar="PX",
+        help="side of the image crop each 32 px thumbnail is resampled from (default 96, the "
+        "paper's; a network's architecture names the crop it reads, e.g. gqcnn-cpu-of-c48)",
+    )
     gen.add_argument("--seed", type=int, default=None, metavar="S")
     gen.add_argument(
         "--noise",
@@ -242,6 +249,7 @@ def _generate(args) -> int:
         "grasps_per_object": args.grasps_per_object,
         "stable_poses": args.stable_poses,
         "images_per_pose": args.images_per_pose,
+        "crop_px": args.crop_px,
         "seed": args.seed,
         "noise": args.noise,
         "grasp_source": args.grasp_source,

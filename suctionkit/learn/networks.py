@@ -164,7 +164,12 @@ def _paper(name: str, norm: str) -> ArchitectureSpec:
 
 
 def _cpu(
-    name: str, widths=(16, 32, 32), image_fc=128, depth_mode="pose_stream", pose_inputs=POSE_INPUTS
+    name: str,
+    widths=(16, 32, 32),
+    image_fc=128,
+    depth_mode="pose_stream",
+    pose_inputs=POSE_INPUTS,
+    crop_px=96,
 ) -> ArchitectureSpec:
     a, b, c = widths
     return ArchitectureSpec(
@@ -174,6 +179,7 @@ def _cpu(
         image_fc=image_fc,
         pose_fc=16,
         merge_fc=128,
+        crop_px=crop_px,
         depth_mode=depth_mode,
         pose_inputs=tuple(pose_inputs),
     )
@@ -208,6 +214,14 @@ ARCHITECTURES: dict[str, ArchitectureSpec] = {
             "gqcnn-cpu-of-c",
             depth_mode="offset_free",
             pose_inputs=POSE_INPUTS + ("centroid_distance_m",),
+        ),
+        # ... on a twice finer thumbnail: 32 px from a 48 px crop (about 55 mm at 0.6 m, the
+        # cup's 15 mm disc 9 px wide instead of 4.5), for datasets made with --crop-px 48.
+        _cpu(
+            "gqcnn-cpu-of-c48",
+            depth_mode="offset_free",
+            pose_inputs=POSE_INPUTS + ("centroid_distance_m",),
+            crop_px=48,
         ),
         # ... and with how large the object looks.
         _cpu(

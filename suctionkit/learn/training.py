@@ -268,6 +268,21 @@ def check_pose_fields(ds, spec) -> None:
         )
 
 
+def check_thumbnail_size(ds, spec) -> None:
+    """Refuse a dataset whose thumbnails were cut at another scale than the architecture's:
+    the planners cut ``spec.crop_px`` px crops down to ``spec.input_px`` px, so a network
+    trained on other thumbnails would see its objects at the wrong size."""
+    crop = int(dataset_setting(ds.config, "crop_px", 96))
+    out = int(dataset_setting(ds.config, "out_px", 32))
+    if (crop, out) != (spec.crop_px, spec.input_px):
+        raise ConfigError(
+            f"dataset {ds.root} has {out} px thumbnails of {crop} px crops, but architecture "
+            f"{spec.name!r} reads {spec.input_px} px thumbnails of {spec.crop_px} px crops "
+            "(choose the architecture made for the dataset's crop, or regenerate the dataset "
+            f"with --crop-px {spec.crop_px})"
+        )
+
+
 def select_indices(ds, split: str) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Training indices and validation indices by split name (see the module docstring)."""
     if split == "both":
@@ -570,6 +585,7 @@ def train(
         raise ConfigError(f"dataset {dataset}: split {config.split!r} has no training datapoints")
     spec = get_architecture(config.architecture)
     check_pose_fields(ds, spec)
+    check_thumbnail_size(ds, spec)
     torch.manual_seed(config.seed)
     model = GQCNN(spec)
     init = None
