@@ -378,20 +378,28 @@ class GQCNNPlanner(LearnedPlanner):
     """Learned: the paper's GQ-CNN policy, the cross-entropy method (paper VI), on the
     project's best shipped network.
 
-    ``weights=None`` is ``gqcnn-dn3-centroid-lateral``: architecture ``gqcnn-cpu-of-c`` (the
-    paper's image and pose streams plus the grasp's distance to the centroid of the object's
-    visible points), trained on the ``dexnet3-image`` preset (image-drawn grasps) labelled by the
-    second calibration's contact model, with the robustness target (``suctionkit train --target
-    robustness``). It was chosen over the paper's network (``gqcnn_paper``), the binary-target
-    centroid network (``gqcnn_centroid``), the same network on the first calibration's labels
-    and on the shipped contact model's, on validation objects of the training families (seed 2),
-    never on the test set: ``docs/results/validation_gqcnn_choice.json``.
+    ``weights=None`` is ``gqcnn-dn3-cr48``: architecture ``gqcnn-cpu-of-cr48`` (the paper's
+    image and pose streams, the image a 32 px thumbnail of a 48 px crop instead of the paper's
+    96 px, so the cup's disc is twice as many pixels wide, plus two pose inputs: the grasp's
+    distance to the centroid of the object's visible points and those points' RMS radius, how
+    large the object looks, which the smaller window no longer shows), trained on the
+    ``dexnet3-image`` preset (image-drawn grasps) cut at 48 px (``--crop-px 48``) and labelled
+    by the second calibration's contact model, with the robustness target (``suctionkit train
+    --target robustness``). It replaced ``gqcnn-dn3-centroid-lateral`` (the same on 96 px crops
+    with the centroid input only) by a rule set before its training: higher mean Basic and
+    Typical success over four validation sets of the training families (seeds 2-5, 6 trials
+    each; 79.9 against 79.6 %, Adversarial 55.3 against 50.7 %) with AP within 2 points on
+    every class, never chosen on the test set: ``docs/results/validation_fine_crop.json``.
+    Lateral had been chosen over the paper's network (``gqcnn_paper``), the binary-target
+    centroid network (``gqcnn_centroid``) and the same network on other calibrations' labels:
+    ``docs/results/validation_gqcnn_choice.json``.
 
     Parameters
     ----------
     weights : path, optional
-        Checkpoint (``NAME.safetensors`` with ``NAME.json``) or a shipped model's name; None:
-        the shipped ``gqcnn-dn3-centroid-lateral``.
+        Checkpoint (``NAME.safetensors`` with ``NAME.json``) or a shipped model's name, or an
+        ensemble of them (a list, or names joined by ``+``: the mean of their predictions);
+        None: the shipped ``gqcnn-dn3-cr48``.
     num_seed_samples : int
         Seed grasps (authors: 250).
     num_gmm_samples : int
@@ -452,7 +460,7 @@ class GQCNNPlanner(LearnedPlanner):
         self.margin_px = margin_px
         self.num_threads = num_threads
 
-    default_weights = "gqcnn-dn3-centroid-lateral"
+    default_weights = "gqcnn-dn3-cr48"
 
     def _sample_candidates(self, obs, context: LearnedContext, rng) -> SuctionGrasps:
         from sklearn.exceptions import ConvergenceWarning

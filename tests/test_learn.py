@@ -368,10 +368,10 @@ def test_training_refuses_thumbnails_of_another_crop(tmp_path):
     refused = r"48 px crops.*'gqcnn-cpu-of' reads 32 px thumbnails of 96"
     with pytest.raises(ConfigError, match=refused):
         train(fine, tmp_path / "run", TrainConfig(epochs=1, num_threads=1))
-    assert get_architecture("gqcnn-cpu-of-c48").crop_px == 48
-    assert get_architecture("gqcnn-cpu-of-c48").pose_inputs == get_architecture(
-        "gqcnn-cpu-of-c"
-    ).pose_inputs
+    pairs = (("gqcnn-cpu-of-c48", "gqcnn-cpu-of-c"), ("gqcnn-cpu-of-cr48", "gqcnn-cpu-of-cr"))
+    for fine, coarse in pairs:
+        assert get_architecture(fine).crop_px == 48 and get_architecture(coarse).crop_px == 96
+        assert get_architecture(fine).pose_inputs == get_architecture(coarse).pose_inputs
 
 
 def test_cli_train_records_the_command_and_exports(tiny_dataset, tmp_path, capsys):

@@ -286,9 +286,8 @@ def test_shipped_models_load_and_their_cards_are_consistent(name):
     weights, card_path = checkpoint_paths(path)
     assert weights.stat().st_size < 4e6  # a few MB at most
     model, card = load_model(path)  # checks spec, input size, checksum
-    assert card["architecture"] == (
-        "gqcnn-cpu-of-c" if name.startswith("gqcnn-dn3-centroid") else DEFAULT_ARCHITECTURE
-    )
+    expected = "gqcnn-cpu-of-c" if name.startswith("gqcnn-dn3-centroid") else DEFAULT_ARCHITECTURE
+    assert card["architecture"] == {"gqcnn-dn3-cr48": "gqcnn-cpu-of-cr48"}.get(name, expected)
     training = card["training"]
     assert training["command"].startswith("suctionkit train --dataset")
     assert (
@@ -301,6 +300,7 @@ def test_shipped_models_load_and_their_cards_are_consistent(name):
             "gqcnn-dn3-centroid-soft": "dexnet3-image",
             "gqcnn-dn3-centroid-lateral": "dexnet3-image",
             "gqcnn-dn3-centroid-physical": "dexnet3-image",
+            "gqcnn-dn3-cr48": "dexnet3-image",
             "gqcnn-heap": "dexnet4-heap",
         }[name]
     )
@@ -314,7 +314,12 @@ def test_shipped_models_load_and_their_cards_are_consistent(name):
     # threshold 0.3 (docs/dataset.md), on objects of the training families only.
     # gqcnn's network fits the label's sample mean (train --target robustness), the rest the
     # binary label.
-    soft = ("gqcnn-dn3-centroid-soft", "gqcnn-dn3-centroid-lateral", "gqcnn-dn3-centroid-physical")
+    soft = (
+        "gqcnn-dn3-centroid-soft",
+        "gqcnn-dn3-centroid-lateral",
+        "gqcnn-dn3-centroid-physical",
+        "gqcnn-dn3-cr48",
+    )
     target = "robustness" if name in soft else "binary"
     assert card["label"].get("target", "binary") == target
     assert card["label"]["threshold"] == 0.3

@@ -56,6 +56,7 @@ SHIPPED_MODELS = (
     "gqcnn-dn3-centroid-soft",
     "gqcnn-dn3-centroid-lateral",
     "gqcnn-dn3-centroid-physical",
+    "gqcnn-dn3-cr48",
     "gqcnn-heap",
 )
 """``gqcnn-dn3``: trained on the ``dexnet3`` preset (training objects); ``gqcnn-adv``: on
@@ -63,10 +64,12 @@ adversarial-like generated objects only (the paper's ablation); ``gqcnn-dn3-imag
 ``dexnet3-image`` preset (the same objects, grasps drawn from the images as the policy draws
 them); ``gqcnn-dn3-centroid``: architecture ``gqcnn-cpu-of-c`` (with the distance to the visible
 centroid as a pose input) on the same preset; ``gqcnn-dn3-centroid-soft``: the same with the
-robustness target; ``gqcnn-dn3-centroid-lateral`` (``gqcnn``'s): the same again on the labels of
-the second calibration (docs/calibration.md); ``gqcnn-dn3-centroid-physical``: the same on the
-labels of the shipped contact model (the two-start calibration); ``gqcnn-heap``: ``gqcnn-dn3``
-fine-tuned on ``dexnet4-heap``."""
+robustness target; ``gqcnn-dn3-centroid-lateral``: the same again on the labels of the second
+calibration (docs/calibration.md); ``gqcnn-dn3-centroid-physical``: the same on the labels of the
+shipped contact model (the two-start calibration); ``gqcnn-dn3-cr48`` (``gqcnn``'s): architecture
+``gqcnn-cpu-of-cr48`` (32 px thumbnails of 48 px crops, the centroid distance and the visible
+radius as pose inputs) on lateral's labels, the preset cut at 48 px; ``gqcnn-heap``:
+``gqcnn-dn3`` fine-tuned on ``dexnet4-heap``."""
 
 
 def shipped_model_path(name: str) -> Path:

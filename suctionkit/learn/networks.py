@@ -223,6 +223,13 @@ ARCHITECTURES: dict[str, ArchitectureSpec] = {
             pose_inputs=POSE_INPUTS + ("centroid_distance_m",),
             crop_px=48,
         ),
+        # ... with how large the object looks, which a 48 px crop no longer shows.
+        _cpu(
+            "gqcnn-cpu-of-cr48",
+            depth_mode="offset_free",
+            pose_inputs=POSE_INPUTS + ("centroid_distance_m", "visible_radius_m"),
+            crop_px=48,
+        ),
         # ... and with how large the object looks.
         _cpu(
             "gqcnn-cpu-of-cr",
