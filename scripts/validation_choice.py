@@ -1,0 +1,142 @@
+"""Apply the project's validation rule for choosing a network: compare candidates on runs of
+``suctionkit evaluate`` on VALIDATION objects, from exact success counts.
+
+The rule (declared before each run, docs/results/validation_*.json): a candidate replaces the
+baseline only if its mean Basic + Typical success, averaged over the validation sets with equal
+weights, is higher than the baseline's in the same sets, and its AP averaged over the sets is
+not lower by more than ``--ap-tolerance`` points on any class. Each candidate is named with its
+runs, ``NAME=RUN[:PLANNER],RUN[:PLANNER],...`` (one run per validation set, in the same order
+for every candidate; the planner defaults to ``gqcnn``); the first is the baseline::
+
+    python scripts/validation_choice.py \\
+        lateral=results/val6-base-s2,results/val6-base-s3 \\
+        cr48=results/val6-cr48-s2,results/val6-cr48-s3 --json choice.json
+
+Runs on the bundled test objects are refused: the test set chooses nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+CLASSES = ("basic", "typical", "adversarial")
+TEST_SETS = {"basic", "typical", "adversarial", "impossible", "pybullet-test"}
+
+
+def load_run(spec: str) -> dict:
+    """Per class ``(successes, trials, ap)`` of one planner in one run (``RUN[:PLANNER]``)."""
+    run, _, planner = spec.partition(":")
+    planner = planner or "gqcnn"
+    path = Path(run) / "results.json"
+    if not path.is_file():
+        raise SystemExit(f"{spec}: {path} not found (a suctionkit evaluate output folder?)")
+    results = json.loads(path.read_text())
+    sets = set(results.get("config", {}).get("object_sets") or [])
+    if sets & TEST_SETS:
+        raise SystemExit(
+            f"{spec}: the run is on the test object set(s) {sorted(sets & TEST_SETS)}; choose "
+            "on validation objects only (suctionkit evaluate --objects data/val_sS)"
+        )
+    by_class = results["protocols"]["novel"]["by_class"]
+    if planner not in by_class:
+        raise SystemExit(f"{spec}: no planner {planner!r} in the run (it has {sorted(by_class)})")
+    rows = by_class[planner]
+    return {
+        c: (rows[c]["success_rate"]["successes"], rows[c]["trials"], rows[c]["ap"]) for c in CLASSES
+    }
+
+
+def summarise(runs: list[dict]) -> dict:
+    """Basic + Typical success per set and their mean, mean Adversarial success, mean AP per
+    class, in percent."""
+
+    def pct(row):
+        return 100.0 * row[0] / row[1]
+
+    basic_typical = [(pct(r["basic"]) + pct(r["typical"])) / 2 for r in runs]
+    return {
+        "basic_typical_by_set": [round(v, 2) for v in basic_typical],
+        "mean_basic_typical": round(sum(basic_typical) / len(runs), 2),
+        "mean_adversarial": round(sum(pct(r["adversarial"]) for r in runs) / len(runs), 2),
+        "mean_ap": {c: round(100.0 * sum(r[c][2] for r in runs) / len(runs), 2) for c in CLASSES},
+    }
+
+
+def choose(summaries: dict, ap_tolerance: float) -> dict:
+    """Each candidate against the first (the baseline): passes or not, and why."""
+    names = list(summaries)
+    base = summaries[names[0]]
+    verdicts = {}
+    for name in names[1:]:
+        s = summaries[name]
+        ap_drop = {c: round(base["mean_ap"][c] - s["mean_ap"][c], 2) for c in CLASSES}
+        higher = s["mean_basic_typical"] > base["mean_basic_typical"]
+        ap_ok = all(d <= ap_tolerance for d in ap_drop.values())
+        verdicts[name] = {
+            "passes": bool(higher and ap_ok),
+            "basic_typical_gain": round(s["mean_basic_typical"] - base["mean_basic_typical"], 2),
+            "ap_drop": ap_drop,
+        }
+    return verdicts
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("candidates", nargs="+", metavar="NAME=RUN[:PLANNER],...")
+    parser.add_argument("--ap-tolerance", type=float, default=2.0, metavar="POINTS")
+    parser.add_argument("--json", type=Path, help="write the summaries and verdicts here")
+    args = parser.parse_args(argv)
+
+    runs = {}
+    for item in args.candidates:
+        name, sep, specs = item.partition("=")
+        if not sep or not specs:
+            parser.error(f"{item!r}: expected NAME=RUN[:PLANNER],RUN[:PLANNER],...")
+        runs[name] = [load_run(s) for s in specs.split(",")]
+    counts = {len(v) for v in runs.values()}
+    if len(counts) != 1:
+        parser.error(f"every candidate needs the same number of runs (got {sorted(counts)})")
+    if len(runs) < 2:
+        parser.error("name a baseline and at least one candidate")
+    summaries = {name: summarise(r) for name, r in runs.items()}
+    verdicts = choose(summaries, args.ap_tolerance)
+
+    print(f"{'candidate':24s} {'B+T by set':32s} {'mean B+T':>8s} {'adv':>6s}  AP B/T/A")
+    for name, s in summaries.items():
+        by_set = " ".join(f"{v:6.2f}" for v in s["basic_typical_by_set"])
+        ap = " / ".join(f"{s['mean_ap'][c]:.1f}" for c in CLASSES)
+        print(
+            f"{name:24s} {by_set:32s} {s['mean_basic_typical']:8.2f} "
+            f"{s['mean_adversarial']:6.2f}  {ap}"
+        )
+    baseline = next(iter(summaries))
+    for name, v in verdicts.items():
+        word = "passes" if v["passes"] else "fails"
+        print(
+            f"{name} {word} against {baseline}: B+T {v['basic_typical_gain']:+.2f}, AP drop "
+            + " / ".join(f"{v['ap_drop'][c]:+.2f}" for c in CLASSES)
+            + f" (tolerance {args.ap_tolerance:g})"
+        )
+    if args.json is not None:
+        args.json.write_text(
+            json.dumps(
+                {
+                    "command": "python scripts/validation_choice.py " + " ".join(
+                        sys.argv[1:] if argv is None else argv
+                    ),
+                    "baseline": baseline,
+                    "summaries": summaries,
+                    "verdicts": verdicts,
+                },
+                indent=1,
+            )
+            + "\n"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,74 @@
+"""scripts/validation_choice.py: the declared rule from exact counts, and no test-set runs."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def load_script():
+    spec = importlib.util.spec_from_file_location(
+        "validation_choice", ROOT / "scripts" / "validation_choice.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def fake_run(root: Path, counts: dict, object_sets=("val_s2",), planner="gqcnn") -> str:
+    """A results.json with ``counts[class] = (successes, trials, ap)``."""
+    rows = {
+        c: {"success_rate": {"successes": s, "trials": n}, "trials": n, "ap": ap}
+        for c, (s, n, ap) in counts.items()
+    }
+    root.mkdir(parents=True)
+    results = {
+        "config": {"object_sets": list(object_sets)},
+        "protocols": {"novel": {"by_class": {planner: rows}}},
+    }
+    (root / "results.json").write_text(json.dumps(results))
+    return str(root)
+
+
+def test_a_candidate_passes_only_with_more_success_and_ap_within_tolerance(tmp_path, capsys):
+    vc = load_script()
+    def counts(basic, typical, adversarial):
+        return {"basic": basic, "typical": typical, "adversarial": adversarial}
+
+    base = counts((80, 100, 0.95), (60, 100, 0.80), (50, 100, 0.90))
+    better = counts((82, 100, 0.94), (60, 100, 0.80), (50, 100, 0.89))
+    worse_ap = counts((90, 100, 0.95), (70, 100, 0.80), (50, 100, 0.85))
+    runs = {
+        name: ",".join(fake_run(tmp_path / f"{name}{i}", c) for i in range(2))
+        for name, c in (("base", base), ("better", better), ("worse_ap", worse_ap))
+    }
+    out = tmp_path / "choice.json"
+    args = [f"{k}={v}" for k, v in runs.items()] + ["--json", str(out)]
+    assert vc.main(args) == 0
+    result = json.loads(out.read_text())
+    assert result["summaries"]["base"]["mean_basic_typical"] == 70.0
+    assert result["verdicts"]["better"] == {
+        "passes": True,
+        "basic_typical_gain": 1.0,
+        "ap_drop": {"basic": 1.0, "typical": 0.0, "adversarial": 1.0},
+    }
+    # 10 points more success, but 5 points less Adversarial AP: refused.
+    assert result["verdicts"]["worse_ap"]["passes"] is False
+    assert result["command"].startswith("python scripts/validation_choice.py base=")
+    assert "worse_ap fails against base" in capsys.readouterr().out
+
+
+def test_runs_on_the_test_set_are_refused(tmp_path):
+    vc = load_script()
+    counts = {c: (1, 2, 0.5) for c in ("basic", "typical", "adversarial")}
+    val = fake_run(tmp_path / "val", counts)
+    test = fake_run(tmp_path / "test", counts, object_sets=("basic", "typical", "adversarial"))
+    with pytest.raises(SystemExit, match="test object set"):
+        vc.main([f"a={val}", f"b={test}"])
+    with pytest.raises(SystemExit, match="no planner 'fc_gqcnn'"):
+        vc.main([f"a={val}", f"b={val}:fc_gqcnn"])
