@@ -136,7 +136,7 @@ BUILTIN_SPECS = (
         "gqcnn",
         "planners.learned:GQCNNPlanner",
         "learned: the paper's GQ-CNN policy, cross-entropy method (paper VI), on the best shipped "
-        "network (centroid input, robustness target)",
+        "network (48 px crop, centroid and visible-radius inputs, robustness target)",
         False,
         "builtin",
     ),

@@ -27,17 +27,22 @@ from suctionkit.learn import SHIPPED_MODELS  # noqa: E402
 torch.set_num_threads(1)
 
 
+def save_random_network(folder, seed: int, image=(0.5, 0.02), pose_std=(0.05, 0.3)) -> str:
+    """A randomly initialised ``gqcnn-cpu`` with plausible normalisation, saved in ``folder``."""
+    from suctionkit.learn import GQCNN, save_model
+
+    torch.manual_seed(seed)
+    model = GQCNN("gqcnn-cpu")
+    model.set_normalization(*image, [0.5, 0.0], list(pose_std))
+    path = folder / f"random{seed}"
+    save_model(path, model)
+    return str(path)
+
+
 @pytest.fixture(scope="module")
 def random_weights(tmp_path_factory):
     """A randomly initialised default network with plausible normalisation."""
-    from suctionkit.learn import GQCNN, save_model
-
-    torch.manual_seed(0)
-    model = GQCNN("gqcnn-cpu")
-    model.set_normalization(0.5, 0.02, [0.5, 0.0], [0.05, 0.3])
-    path = tmp_path_factory.mktemp("weights") / "random"
-    save_model(path, model)
-    return str(path)
+    return save_random_network(tmp_path_factory.mktemp("weights"), seed=0)
 
 
 @pytest.fixture(scope="module")
@@ -364,14 +369,9 @@ def test_cem_final_samples_stay_spread_over_distinct_pixels(random_weights, obs)
 @pytest.fixture(scope="module")
 def other_weights(tmp_path_factory):
     """A second random network with other weights and normalisation, for ensembles."""
-    from suctionkit.learn import GQCNN, save_model
-
-    torch.manual_seed(1)
-    model = GQCNN("gqcnn-cpu")
-    model.set_normalization(0.55, 0.03, [0.5, 0.0], [0.06, 0.25])
-    path = tmp_path_factory.mktemp("weights2") / "other"
-    save_model(path, model)
-    return str(path)
+    return save_random_network(
+        tmp_path_factory.mktemp("weights2"), seed=1, image=(0.55, 0.03), pose_std=(0.06, 0.25)
+    )
 
 
 def test_an_ensemble_scores_the_mean_of_its_members(random_weights, other_weights, obs):
