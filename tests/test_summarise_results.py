@@ -2,20 +2,9 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def load_script():
-    spec = importlib.util.spec_from_file_location(
-        "summarise_results", ROOT / "scripts" / "summarise_results.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from script_helpers import load_script
 
 
 def test_failure_details_count_seal_reasons_and_drop_modes(tmp_path):
@@ -35,7 +24,7 @@ def test_failure_details_count_seal_reasons_and_drop_modes(tmp_path):
             for r in records
         )
     )
-    details = load_script().failure_details(path)
+    details = load_script("summarise_results").failure_details(path)
     assert details == {
         "novel": {"p": {"typical": {"no_seal/rim_miss": 2, "dropped_transport/peel": 1,
                                     "no_grasp": 1}}}  # fmt: skip
@@ -46,7 +35,8 @@ def test_paths_under_the_working_directory_are_written_relative(tmp_path, monkey
     monkeypatch.chdir(tmp_path)
     results = {"config": {"object_sets": [str(tmp_path / "data" / "val")]}, "protocols": {}}
     (tmp_path / "results.json").write_text(json.dumps(results))
-    load_script().main(["results.json", "out.json", "--command", "suctionkit evaluate"])
+    script = load_script("summarise_results")
+    script.main(["results.json", "out.json", "--command", "suctionkit evaluate"])
     written = json.loads((tmp_path / "out.json").read_text())
     assert written["config"]["object_sets"] == ["data/val"]
     assert written["command"] == "suctionkit evaluate"

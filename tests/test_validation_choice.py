@@ -2,22 +2,11 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
 import pytest
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def load_script():
-    spec = importlib.util.spec_from_file_location(
-        "validation_choice", ROOT / "scripts" / "validation_choice.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from script_helpers import load_script
 
 
 def fake_run(root: Path, counts: dict, object_sets=("val_s2",), planner="gqcnn") -> str:
@@ -36,7 +25,7 @@ def fake_run(root: Path, counts: dict, object_sets=("val_s2",), planner="gqcnn")
 
 
 def test_a_candidate_passes_only_with_more_success_and_ap_within_tolerance(tmp_path, capsys):
-    vc = load_script()
+    vc = load_script("validation_choice")
     def counts(basic, typical, adversarial):
         return {"basic": basic, "typical": typical, "adversarial": adversarial}
 
@@ -64,7 +53,7 @@ def test_a_candidate_passes_only_with_more_success_and_ap_within_tolerance(tmp_p
 
 
 def test_runs_on_the_test_set_are_refused(tmp_path):
-    vc = load_script()
+    vc = load_script("validation_choice")
     counts = {c: (1, 2, 0.5) for c in ("basic", "typical", "adversarial")}
     val = fake_run(tmp_path / "val", counts)
     test = fake_run(tmp_path / "test", counts, object_sets=("basic", "typical", "adversarial"))
