@@ -18,6 +18,11 @@ validation objects, so a model's object-wise figure is measured on objects it ne
     normals and positions that a planner never sees at test time; see ``docs/dataset.md``.
     Its images carry the sensor's noise, so training adds none (``suctionkit train --noise
     auto``); ``dexnet3``'s are noise-free and training adds the same sensor's noise online.
+``dexnet3-image-full``
+    ``dexnet3-image`` on the whole training allotment of DESIGN.md: 600 generated training
+    objects (300 of seed 1, as ``dexnet3``, and 300 of seed 101) and ``random_urdfs`` 000-799;
+    the same validation objects as ``dexnet3``. 1,400 training objects (the paper's 1,500 in
+    all), twice ``dexnet3``'s 700 (round 8, rule 10 of ``docs/results/validation_round8.json``).
 ``dexnet4-heap``
     Bin picking (Dex-Net 4.0-style heaps): the objects of ``dexnet3`` settled in the bin
     protocol's bin, 1-6 per heap (``scene="heap"``), 300 heaps (each drawn from training
@@ -102,6 +107,16 @@ DEXNET3_SOURCES = (
 )
 """The objects of ``dexnet3``, ``dexnet3-image`` and ``dexnet4-heap``."""
 
+DEXNET3_FULL_SOURCES = (
+    ObjectSource("generated", "train", seed=1, count=300),
+    ObjectSource("generated", "train", seed=101, count=300),
+    ObjectSource("random_urdfs", "train", start=0, stop=800),
+    ObjectSource("generated", "val", seed=2, count=75),
+    ObjectSource("random_urdfs", "val", start=800, stop=900),
+)
+"""The objects of ``dexnet3-image-full``: every training object DESIGN.md allows, the
+validation objects of ``dexnet3``."""
+
 PRESETS = {
     "dexnet3": Preset(
         "dexnet3",
@@ -121,6 +136,20 @@ PRESETS = {
             seed=0,
         ),
         DEXNET3_SOURCES,
+    ),
+    "dexnet3-image-full": Preset(
+        "dexnet3-image-full",
+        "dexnet3-image on the whole training allotment: 600 generated objects and "
+        "random_urdfs 000-799",
+        DatasetConfig(
+            stable_poses=3,
+            images_per_pose=5,
+            grasp_source="image",
+            grasps_per_image=50,
+            noise="carmine",
+            seed=0,
+        ),
+        DEXNET3_FULL_SOURCES,
     ),
     "dexnet4-heap": Preset(
         "dexnet4-heap",
