@@ -27,6 +27,7 @@ from suctionkit.dataset.generate import (
     read_manifest,
 )
 from suctionkit.dataset.layout import DatasetError
+from suctionkit.dataset.presets import PRESETS
 from suctionkit.errors import ConfigError
 from suctionkit.mesh import create_box
 
@@ -359,3 +360,39 @@ def test_torch_adapter_streams_batches(tmp_path):
     assert [len(b) for b in first] == [16, 16, 8]
     assert sorted(torch.cat(first).tolist()) == list(range(40))
     assert not torch.equal(torch.cat(first), torch.cat(second)), "a new order every epoch"
+
+
+@pytest.mark.parametrize("name", sorted(PRESETS))
+def test_every_preset_keeps_the_data_discipline(name):
+    """Training and validation objects of every preset are DESIGN.md's: generated seeds other
+    than 0 (the test set), no seed both trained on and validated on, ``random_urdfs`` 000-799
+    to train and 800-899 to validate, never 900-999."""
+    from suctionkit.dataset.presets import TEST_RANDOM_URDFS, get_preset
+
+    preset = get_preset(name)
+    seeds = {"train": set(), "val": set()}
+    for source in preset.sources:
+        if source.kind == "generated":
+            assert source.seed != 0 and source.count > 0
+            seeds[source.role].add(source.seed)
+        else:
+            urdfs = set(range(source.start, source.stop))
+            assert urdfs and not urdfs & set(TEST_RANDOM_URDFS)
+            assert urdfs <= set(range(0, 800) if source.role == "train" else range(800, 900))
+    assert seeds["train"] and seeds["val"] and not seeds["train"] & seeds["val"]
+
+
+def test_full_preset_is_dexnet3_image_on_every_training_object():
+    """``dexnet3-image-full`` is ``dexnet3-image`` with DESIGN.md's whole training allotment:
+    the same dataset config and validation objects, 600 generated training objects and
+    ``random_urdfs`` 000-799."""
+    from suctionkit.dataset.presets import get_preset
+
+    full, image = get_preset("dexnet3-image-full"), get_preset("dexnet3-image")
+    assert full.config == image.config
+    val = [s for s in full.sources if s.role == "val"]
+    assert val == [s for s in image.sources if s.role == "val"]
+    train = [s for s in full.sources if s.role == "train"]
+    assert sum(s.count for s in train if s.kind == "generated") == 600
+    urdfs = set().union(*(range(s.start, s.stop) for s in train if s.kind == "random_urdfs"))
+    assert urdfs == set(range(800))
