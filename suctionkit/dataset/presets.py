@@ -117,6 +117,16 @@ DEXNET3_FULL_SOURCES = (
 """The objects of ``dexnet3-image-full``: every training object DESIGN.md allows, the
 validation objects of ``dexnet3``."""
 
+IMAGE_CONFIG = DatasetConfig(
+    stable_poses=3,
+    images_per_pose=5,
+    grasp_source="image",
+    grasps_per_image=50,
+    noise="carmine",
+    seed=0,
+)
+"""The dataset config of ``dexnet3-image`` and ``dexnet3-image-full``: each image's own grasps."""
+
 PRESETS = {
     "dexnet3": Preset(
         "dexnet3",
@@ -127,28 +137,14 @@ PRESETS = {
     "dexnet3-image": Preset(
         "dexnet3-image",
         "the dexnet3 objects with each image's own grasps, drawn as the planners draw them",
-        DatasetConfig(
-            stable_poses=3,
-            images_per_pose=5,
-            grasp_source="image",
-            grasps_per_image=50,
-            noise="carmine",
-            seed=0,
-        ),
+        IMAGE_CONFIG,
         DEXNET3_SOURCES,
     ),
     "dexnet3-image-full": Preset(
         "dexnet3-image-full",
         "dexnet3-image on the whole training allotment: 600 generated objects and "
         "random_urdfs 000-799",
-        DatasetConfig(
-            stable_poses=3,
-            images_per_pose=5,
-            grasp_source="image",
-            grasps_per_image=50,
-            noise="carmine",
-            seed=0,
-        ),
+        IMAGE_CONFIG,
         DEXNET3_FULL_SOURCES,
     ),
     "dexnet4-heap": Preset(
