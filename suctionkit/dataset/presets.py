@@ -20,9 +20,11 @@ validation objects, so a model's object-wise figure is measured on objects it ne
     auto``); ``dexnet3``'s are noise-free and training adds the same sensor's noise online.
 ``dexnet3-image-full``
     ``dexnet3-image`` on the whole training allotment of DESIGN.md: 600 generated training
-    objects (300 of seed 1, as ``dexnet3``, and 300 of seed 101) and ``random_urdfs`` 000-799;
-    the same validation objects as ``dexnet3``. 1,400 training objects (the paper's 1,500 in
-    all), twice ``dexnet3``'s 700 (round 8, rule 10 of ``docs/results/validation_round8.json``).
+    objects (300 of seed 1, as ``dexnet3``, and 300 of seed 101, so no validation set of
+    ``suctionkit objects generate --seed S`` may use S = 101) and ``random_urdfs`` 000-799; the
+    same validation objects as ``dexnet3``. 1,400 training objects (the paper's 1,500 in all),
+    twice ``dexnet3``'s 700 (round 8's rule 10, ``docs/results/validation_round8_rule.md``;
+    its measurements in ``docs/results/validation_round8.json``).
 ``dexnet4-heap``
     Bin picking (Dex-Net 4.0-style heaps): the objects of ``dexnet3`` settled in the bin
     protocol's bin, 1-6 per heap (``scene="heap"``), 300 heaps (each drawn from training
