@@ -29,6 +29,31 @@ def test_generate_new_objects_then_list_and_show_them(tmp_path, capsys):
     assert "class           typical" in shown and "closed: True" in shown
 
 
+def test_held_out_objects_are_generated_marked_and_refused_as_training_data(tmp_path, capsys):
+    """``--families held-out`` writes validation objects of the held-out families, says so in
+    the manifest, and ``dataset generate`` refuses the folder without writing anything."""
+    from suctionkit.objects.heldout import FAMILIES as HELD_OUT
+
+    out = tmp_path / "held_out"
+    argv = ["objects", "generate", "--seed", "5", "--count", "3", "--families", "held-out",
+            "--out", str(out)]  # fmt: skip
+    assert main(argv) == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["families"] == "held-out" and "validation only" in manifest["description"]
+    held_out = {f for families in HELD_OUT.values() for f, _, _ in families}
+    assert {e["name"].rsplit("_s5_", 1)[0] for e in manifest["objects"]} <= held_out
+    capsys.readouterr()
+    data = tmp_path / "data"
+    argv = ["dataset", "generate", "--objects", str(out), "--out", str(data), "--workers", "1",
+            "--no-progress"]  # fmt: skip
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert str(out) in err and "held-out" in err and "must not" in err
+    assert not data.exists()
+    assert main(["objects", "generate", "--families", "held-out"]) == 2
+    assert "--families needs --count" in capsys.readouterr().err
+
+
 def test_generate_count_needs_out_and_show_suggests_names(capsys):
     assert main(["objects", "generate", "--count", "3"]) == 2
     assert "--out" in capsys.readouterr().err

@@ -242,17 +242,38 @@ def test_training_recipes_are_deterministic_and_of_the_training_families():
         gen.build_training_recipes(seed=7, count=0)
 
 
-@pytest.mark.parametrize(
-    "cls,family",
-    [(c, f[0]) for c in ("basic", "typical", "adversarial")
-     for f in __import__("suctionkit.objects.novel", fromlist=["FAMILIES"]).FAMILIES[c]],
-)  # fmt: skip
-def test_every_training_family_draws_closed_graspable_objects(cls, family):
-    """Three draws of each family build closed volumes within the limits (a failing draw is
-    redrawn by the catalogue; here none may fail three times in a row)."""
-    from suctionkit.objects.novel import FAMILIES
+def test_held_out_families_share_nothing_with_the_training_or_test_families():
+    from suctionkit.objects.heldout import FAMILIES as HELD_OUT
+    from suctionkit.objects.novel import FAMILIES as TRAINING
 
-    _, generator, draw = next(f for f in FAMILIES[cls] if f[0] == family)
+    def names(table):
+        return {f for fams in table.values() for f, _, _ in fams}, {
+            g for fams in table.values() for _, g, _ in fams
+        }
+
+    held_families, held_generators = names(HELD_OUT)
+    train_families, train_generators = names(TRAINING)
+    bundled = gen.build_recipes(np.random.default_rng(0))
+    assert not held_families & (train_families | {r.name for r in bundled})
+    assert not held_generators & (train_generators | {r.generator for r in bundled})
+    a = gen.build_training_recipes(seed=7, count=6, families="held-out")
+    assert [r.object_class for r in a] == ["basic", "typical", "adversarial"] * 2
+    assert {r.name.rsplit("_s7_", 1)[0] for r in a} <= held_families
+    assert {r.generator for r in gen.build_training_recipes(seed=7, count=30)} <= (train_generators)
+    with pytest.raises(ValueError, match="did you mean 'held-out'"):
+        gen.build_training_recipes(seed=7, count=3, families="heldout")
+
+
+@pytest.mark.parametrize(
+    "families,cls,family",
+    [(s, c, f[0]) for s in gen.FAMILY_SETS for c in ("basic", "typical", "adversarial")
+     for f in gen.family_table(s)[c]],
+)  # fmt: skip
+def test_every_training_family_draws_closed_graspable_objects(families, cls, family):
+    """Three draws of each family (training and held-out) build closed volumes within the
+    limits (a failing draw is redrawn by the catalogue; here none may fail three times in a
+    row)."""
+    _, generator, draw = next(f for f in gen.family_table(families)[cls] if f[0] == family)
     rng = np.random.default_rng(11)
     built = 0
     for _ in range(6):

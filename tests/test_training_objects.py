@@ -71,13 +71,21 @@ def test_descriptors():
     }
 
 
+HELD_OUT_SEEDS = (1, 2)
+"""Seeds of held-out validation objects checked too (6 families: 5 objects each over both)."""
+
+
 @pytest.fixture(scope="module")
 def generated(tmp_path_factory):
-    """``{seed: (manifest, objects)}`` of the training/validation objects of seeds 1-4."""
+    """``{key: (manifest, objects)}`` of the training/validation objects of seeds 1-4
+    (key the seed) and the held-out validation objects of seeds 1-2 (key ``-seed``)."""
     out = {}
     for seed in SEEDS:
         folder = tmp_path_factory.mktemp(f"objects_s{seed}")
         out[seed] = generate_objects(folder, seed=seed, count=COUNT)
+    for seed in HELD_OUT_SEEDS:
+        folder = tmp_path_factory.mktemp(f"held_out_s{seed}")
+        out[-seed] = generate_objects(folder, seed=seed, count=COUNT, families="held-out")
     return out
 
 
@@ -96,11 +104,12 @@ def test_descriptors_recognise_a_scaled_copy(test_descriptors):
 def test_no_generated_object_is_of_a_test_family(generated):
     test_generators = {e["generator"] for e in BUNDLED}
     test_names = {e["name"] for e in BUNDLED}
-    for seed, (manifest, _) in generated.items():
+    for key, (manifest, _) in generated.items():
+        seed = abs(key)
         for entry in manifest["objects"]:
             family = entry["name"].rsplit(f"_s{seed}_", 1)[0]
-            assert entry["generator"] not in test_generators, (seed, entry["name"])
-            assert family not in test_names, (seed, entry["name"])
+            assert entry["generator"] not in test_generators, (key, entry["name"])
+            assert family not in test_names, (key, entry["name"])
 
 
 def test_no_generated_object_is_a_scaled_copy_of_a_test_mesh(generated, test_descriptors):

@@ -217,6 +217,7 @@ def _generate(args) -> int:
     from suctionkit.dataset import DatasetConfig, generate_dataset
     from suctionkit.dataset.presets import build_preset_objects, get_preset
     from suctionkit.objects import load_object_folder
+    from suctionkit.objects.folder import refuse_held_out
 
     out = Path(args.out).expanduser().resolve()
     val_names = None
@@ -240,6 +241,7 @@ def _generate(args) -> int:
         skipped = []
     else:
         config = DatasetConfig()
+        refuse_held_out(args.objects, "a dataset (training data)")
         objects = load_object_folder(args.objects, repair=args.repair)
         specs = list(objects)
         skipped = list(objects.skipped)

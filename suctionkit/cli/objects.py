@@ -7,13 +7,16 @@ Examples
     suctionkit objects generate                          # rebuild fixtures/objects (seed 0)
     suctionkit objects generate --seed 7 --count 200 --out data/objects/train
     suctionkit objects generate --seed 8 --count 50 --classes typical,adversarial --out val
+    suctionkit objects generate --seed 26 --count 75 --families held-out --out data/heldout_s26
     suctionkit objects list adversarial
     suctionkit objects list path/to/my_meshes --repair hull
     suctionkit objects show mug
     suctionkit objects show path/to/my_meshes shoe
 
 The bundled ``fixtures/objects`` (seed 0) are the **test** set: generate objects with other
-seeds for training and validation.
+seeds for training and validation. ``--families held-out`` draws validation objects from
+families that no dataset uses (``suctionkit.objects.heldout``): a score on them is a score on
+shapes that are new to every network, as the test set's are.
 """
 
 from __future__ import annotations
@@ -51,6 +54,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     gen.add_argument("--classes", type=_names, default=OBJECT_CLASSES, metavar="A,B",
                      help=f"with --count: classes to draw from, in turn "
                      f"(default {','.join(OBJECT_CLASSES)})")  # fmt: skip
+    gen.add_argument("--families", choices=("training", "held-out"), default="training",
+                     help="with --count: the training families (default) or the held-out "
+                     "ones, validation objects of shapes no network trains on "
+                     "(suctionkit.objects.heldout)")  # fmt: skip
     gen.add_argument("--out", type=Path, default=None, metavar="DIR",
                      help="output folder (default fixtures/objects without --count; "
                      "required with it)")  # fmt: skip
@@ -97,17 +104,28 @@ def _generate(args) -> int:
             file=sys.stderr,
         )
         return 2
+    if args.count is None and args.families != "training":
+        print(
+            "suctionkit objects generate: error: --families needs --count N (the bundled "
+            "objects are the test set's own families)",
+            file=sys.stderr,
+        )
+        return 2
     out = args.out if args.out is not None else BUNDLED_ROOT
     manifest, objects = generate_objects(
-        out, seed=args.seed, names=args.only, count=args.count, classes=args.classes
-    )
+        out, seed=args.seed, names=args.only, count=args.count, classes=args.classes,
+        families=args.families,
+    )  # fmt: skip
     counts = {c: sum(e["class"] == c for e in manifest["objects"]) for c in OBJECT_CLASSES}
     print(f"wrote {len(objects)} objects to {out} ({counts})")
     if args.contact_sheet is not None:
         from suctionkit.objects.contact_sheet import save_contact_sheet
 
         classes = {e["name"]: e["class"] for e in manifest["objects"]}
-        title = None if args.count is None else f"suctionkit training objects, seed {args.seed}"
+        title = (
+            None if args.count is None
+            else f"suctionkit {args.families} objects, seed {args.seed}"
+        )  # fmt: skip
         save_contact_sheet(objects, classes, args.contact_sheet, title=title)
         print(f"wrote contact sheet {args.contact_sheet}")
     return 0

@@ -14,7 +14,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from suctionkit.errors import ConfigError, MeshError, did_you_mean
-from suctionkit.objects import adversarial, basic, novel, typical
+from suctionkit.objects import adversarial, basic, heldout, novel, typical
 from suctionkit.objects.classes import OBJECT_CLASSES
 from suctionkit.objects.primitives import trimesh_module
 from suctionkit.objects.recipes import LIMITS, Limits, ObjectRecipe, mm
@@ -27,7 +27,9 @@ manifests as ``training_families_version``; bumped whenever they change the writ
 1.0 was the scaled copies of the bundled families, withdrawn: they copied the test set."""
 
 GENERATORS: dict[str, Callable] = {
-    f.__name__: f for module in (basic, typical, adversarial, novel) for f in module.GENERATORS
+    f.__name__: f
+    for module in (basic, typical, adversarial, novel, heldout)
+    for f in module.GENERATORS
 }
 """Generator functions by name, as recorded in the manifest's ``generator`` field."""
 
@@ -70,11 +72,28 @@ def build_recipes(rng: np.random.Generator) -> list[ObjectRecipe]:
     return recipes
 
 
+FAMILY_SETS = ("training", "held-out")
+"""Which families :func:`build_training_recipes` draws from: ``"training"``
+(:mod:`suctionkit.objects.novel`, for datasets and validation) or ``"held-out"``
+(:mod:`suctionkit.objects.heldout`, validation only: no network trains on them)."""
+
+
+def family_table(families: str = "training") -> dict:
+    """The ``{class: ((family, generator, draw), ...)}`` table of a family set."""
+    if families not in FAMILY_SETS:
+        raise ConfigError(
+            f"families={families!r} is unknown{did_you_mean(families, FAMILY_SETS)} "
+            f"(known: {list(FAMILY_SETS)})"
+        )
+    return novel.FAMILIES if families == "training" else heldout.FAMILIES
+
+
 def build_training_recipes(
     seed: int,
     count: int,
     classes: Sequence[str] = OBJECT_CLASSES,
     limits: Limits = LIMITS,
+    families: str = "training",
 ) -> list[ObjectRecipe]:
     """New objects for training and validation, from families the test set does not hold.
 
@@ -96,6 +115,10 @@ def build_training_recipes(
     classes : sequence of str
         Any of :data:`~suctionkit.objects.classes.OBJECT_CLASSES`.
     limits : Limits
+    families : str
+        One of :data:`FAMILY_SETS`: the training families (the default) or the held-out
+        families of :mod:`suctionkit.objects.heldout`, for validation on shapes no network
+        has trained on (same seed, other objects: the two sets never share a family).
 
     Returns
     -------
@@ -109,8 +132,7 @@ def build_training_recipes(
     MeshError
         A family could not be drawn within ``limits``.
     """
-    from suctionkit.objects.novel import FAMILIES
-
+    table = family_table(families)
     if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
         raise ConfigError(f"count={count!r} must be a positive integer")
     classes = list(dict.fromkeys(classes))
@@ -120,17 +142,16 @@ def build_training_recipes(
                 f"class {cls!r} is unknown{did_you_mean(cls, OBJECT_CLASSES)} "
                 f"(known: {list(OBJECT_CLASSES)})"
             )
-    # Stream 2: neither the bundled (seed 0) draws nor the former scaled-variant stream 1.
-    rng = np.random.default_rng([int(seed), 2])
-    order = {cls: rng.permutation(len(FAMILIES[cls])) for cls in classes}
+    # Stream 2: neither the bundled (seed 0) draws nor the former scaled-variant stream 1;
+    # the held-out families draw from stream 3.
+    rng = np.random.default_rng([int(seed), 2 if families == "training" else 3])
+    order = {cls: rng.permutation(len(table[cls])) for cls in classes}
     recipes = []
     for i in range(int(count)):
         cls = classes[i % len(classes)]
         j = i // len(classes)
-        family, generator, draw = FAMILIES[cls][order[cls][j % len(FAMILIES[cls])]]
-        recipes.append(
-            _draw_recipe(f"{family}_s{seed}_{i:04d}", cls, generator, draw, rng, limits)
-        )
+        family, generator, draw = table[cls][order[cls][j % len(table[cls])]]
+        recipes.append(_draw_recipe(f"{family}_s{seed}_{i:04d}", cls, generator, draw, rng, limits))
     return recipes
 
 

@@ -75,6 +75,25 @@ def read_validation_manifest(path: str | Path) -> dict:
     return manifest
 
 
+def refuse_held_out(path: str | Path, use: str) -> None:
+    """Raise an ObjectSetError if ``path`` holds held-out validation objects
+    (``suctionkit objects generate --families held-out``), which ``use`` must never see: a
+    network trained on them would make them useless as novel shapes."""
+    file = Path(path) / MANIFEST_NAME
+    if not file.is_file():
+        return
+    try:
+        families = json.loads(file.read_text()).get("families", "training")
+    except (json.JSONDecodeError, AttributeError):
+        return  # not a generated manifest; load_object_folder reports what is wrong with it
+    if families == "held-out":
+        raise ObjectSetError(
+            f"{path} holds held-out validation objects ({MANIFEST_NAME} says families "
+            f"'held-out'): {use} must not use them; generate training objects with "
+            "`suctionkit objects generate --seed S --count N` (S != 0)"
+        )
+
+
 def load_object_folder(path: str | Path, repair: str = DEFAULT_REPAIR) -> ObjectSet:
     """A folder of meshes as an object set (see the module docstring for the layout).
 

@@ -71,6 +71,7 @@ def generate_objects(
     limits: Limits = LIMITS,
     count: int | None = None,
     classes: Sequence[str] = OBJECT_CLASSES,
+    families: str = "training",
 ):
     """Build, check and write objects and their manifest.
 
@@ -93,6 +94,9 @@ def generate_objects(
         Generate this many new objects instead of the bundled ones.
     classes : sequence of str
         With ``count``: the classes to draw from, in turn.
+    families : str
+        With ``count``: ``"training"`` or ``"held-out"`` (validation only; see
+        :mod:`suctionkit.objects.heldout`), recorded as the manifest's ``families``.
 
     Returns
     -------
@@ -111,11 +115,13 @@ def generate_objects(
         recipes = build_recipes(np.random.default_rng(seed))
         description = "suctionkit bundled object sets (paper Sec. VII-A classes)"
     else:
-        recipes = build_training_recipes(seed, count, classes, limits)
+        recipes = build_training_recipes(seed, count, classes, limits, families)
         description = (
-            f"suctionkit generated objects: {count} new objects of the training families, "
+            f"suctionkit generated objects: {count} new objects of the {families} families, "
             f"none in the test set ({', '.join(dict.fromkeys(classes))}), seed {seed}"
         )
+        if families != "training":
+            description += "; for validation only, never for training"
     if names is not None:
         unknown = sorted(set(names) - {r.name for r in recipes})
         if unknown:
@@ -149,13 +155,22 @@ def generate_objects(
         "generator": GENERATOR_COMMAND,
         "generator_version": GENERATOR_VERSION,
         "seed": int(seed),
-        **({} if count is None else {"training_families_version": TRAINING_FAMILIES_VERSION}),
+        **({} if count is None else _family_fields(families)),
         "units": "m",
         "frame": "origin at the centre of mass (uniform density volume centroid)",
         "objects": entries,
     }
     write_atomic(out / MANIFEST_NAME, to_manifest_text(manifest))
     return manifest, objects
+
+
+def _family_fields(families: str) -> dict:
+    """The manifest fields that say which family set a generated folder was drawn from."""
+    if families == "training":
+        return {"training_families_version": TRAINING_FAMILIES_VERSION}
+    from suctionkit.objects.heldout import HELD_OUT_FAMILIES_VERSION
+
+    return {"families": families, "held_out_families_version": HELD_OUT_FAMILIES_VERSION}
 
 
 def _write_recipe(out: Path, recipe, limits: Limits, bundled: bool):
