@@ -380,11 +380,58 @@ def test_ema_at_decay_zero_is_the_last_step_and_an_ema_run_resumes_to_the_same_a
     assert whole["metrics"] == resumed["metrics"]
     assert whole["training"]["config"]["ema_decay"] == 0.9
     # The average is not the last step's weights, and the raw weights are kept for resuming.
-    assert (tmp_path / "ema" / "state" / "weights.safetensors").is_file()
+    state = json.loads((tmp_path / "ema" / "state" / "state.json").read_text())
+    assert set(state["files"]) == {"weights", "optimizer", "average"}
     conv = next(k for k in a.state_dict() if k.endswith("weight"))
     assert not torch.equal(a.state_dict()[conv], c.state_dict()[conv])
     with pytest.raises(ConfigError, match="ema_decay"):
         TrainConfig(ema_decay=1.0)
+
+
+def test_a_run_stopped_while_saving_resumes_to_the_same_weights(
+    tiny_dataset, tmp_path, monkeypatch
+):
+    """Stopped after epoch 2's model/ and state tensors were written but before its
+    state.json: the run resumes from epoch 1's state, not from model/ (one epoch ahead), and
+    ends where an uninterrupted run ends. A run whose model/ and state.json disagree and that
+    has no stamped files (saved before they existed) is refused, not resumed from model/."""
+    import os
+
+    from suctionkit.learn import training
+
+    config = TrainConfig(epochs=2, seed=3, num_threads=1, ema_decay=0.9)
+    train(tiny_dataset, tmp_path / "whole", config)
+    real_replace = os.replace
+    commits = []
+
+    def stop_at_the_second_commit(src, dst):
+        if str(dst).endswith("state.json"):
+            commits.append(dst)
+            if len(commits) == 2:
+                raise KeyboardInterrupt
+        real_replace(src, dst)
+
+    monkeypatch.setattr(training.os, "replace", stop_at_the_second_commit)
+    with pytest.raises(KeyboardInterrupt):
+        train(tiny_dataset, tmp_path / "stopped", config)
+    monkeypatch.setattr(training.os, "replace", real_replace)
+    folder = tmp_path / "stopped"
+    assert json.loads((folder / "state" / "state.json").read_text())["epoch"] == 1
+    assert json.loads((folder / "model.json").read_text())["metrics"]["epochs"] == 2
+    train(tiny_dataset, folder, config)
+    a, _ = load_model(tmp_path / "whole" / "model")
+    b, _ = load_model(folder / "model")
+    for (k, x), (_, y) in zip(a.state_dict().items(), b.state_dict().items()):
+        assert torch.equal(x, y), k
+    assert sorted(p.name for p in (folder / "state").glob("*.safetensors")) == [
+        "average.e2.safetensors", "optimizer.e2.safetensors", "weights.e2.safetensors"
+    ]  # fmt: skip
+    state = json.loads((folder / "state" / "state.json").read_text())
+    del state["files"]
+    state["epoch"] = 1
+    (folder / "state" / "state.json").write_text(json.dumps(state))
+    with pytest.raises(ConfigError, match="stopped while saving"):
+        train(tiny_dataset, folder, config.replace(epochs=3))
 
 
 def test_a_run_resumes_with_another_thread_count_but_not_other_settings(tiny_dataset, tmp_path):

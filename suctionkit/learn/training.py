@@ -25,16 +25,18 @@ figure on the object-wise val datapoints (unseen objects).
 
 Outputs in ``out_dir``: ``model.safetensors`` + ``model.json`` (the last epoch's), ``metrics.csv``
 and ``metrics.json`` (one row per epoch), ``curves.png`` (loss and accuracy), ``pr.png``
-(precision-recall of the last epoch), and ``state/`` (optimizer state and epoch for
-``resume``). A resumed run continues from the last finished epoch and gives the same weights as
-an uninterrupted one.
+(precision-recall of the last epoch), and ``state/`` (weights, optimizer state and epoch for
+``resume``, stamped with the epoch; ``state/state.json`` is written last and names them, so a
+run stopped while saving resumes from the last epoch whose state is whole). A resumed run
+continues from the last finished epoch and gives the same weights as an uninterrupted one.
 
 Weight averaging
 ----------------
 ``ema_decay`` keeps an exponential moving average of the weights and batch-norm statistics
 (:class:`torch.optim.swa_utils.AveragedModel`, updated after every step). The exported model,
-its validation figures and its card are then the average's; ``state/weights.safetensors`` holds
-the raw weights the optimizer goes on from, so a resumed run still matches an uninterrupted one.
+its validation figures and its card are then the average's; ``state/`` holds both the raw
+weights the optimizer goes on from and the average, so a resumed run still matches an
+uninterrupted one.
 """
 
 from __future__ import annotations
@@ -420,33 +422,54 @@ def _learning_rate(config: TrainConfig, step: int, steps_per_epoch: int) -> floa
     return config.learning_rate * config.decay_rate ** (step // decay_steps)
 
 
+STATE_FILES = ("weights", "optimizer", "average")
+"""The tensor files of ``state/``: the raw weights the optimizer goes on from, the optimizer's
+buffers, and (with ``ema_decay``) the average that is exported."""
+
+
 def _save_state(
-    out: Path, optimizer, epoch: int, step: int, history: list, fingerprint: dict, raw=None
-):
-    """Write ``state/``; ``raw``: the optimizer's own weights where ``model`` holds an average."""
+    out: Path, optimizer, epoch: int, step: int, history: list, fingerprint: dict, model,
+    average=None,
+):  # fmt: skip
+    """Write ``state/`` after ``epoch``: tensor files stamped with the epoch, then
+    ``state.json`` naming them (the commit point: an interrupted save leaves the previous
+    epoch's state whole), then remove the files of earlier epochs.
+
+    ``model`` is the network the optimizer trains; ``average`` its exported average, if any.
+    """
     from safetensors.torch import save_file
 
     folder = out / "state"
     folder.mkdir(parents=True, exist_ok=True)
-    if raw is not None:
-        tmp = folder / "weights.safetensors.tmp"
-        save_file({k: v.contiguous() for k, v in raw.state_dict().items()}, str(tmp))
-        os.replace(tmp, folder / "weights.safetensors")
-    tensors = {}
+    optimizer_tensors = {}
     for i, (_, s) in enumerate(sorted(optimizer.state_dict()["state"].items())):
         for key, value in s.items():
             if torch.is_tensor(value):
-                tensors[f"{i}.{key}"] = value.contiguous()
-    tmp = folder / "optimizer.safetensors.tmp"
-    save_file(tensors, str(tmp))
-    os.replace(tmp, folder / "optimizer.safetensors")
-    info = {"epoch": epoch, "step": step, "history": history, "fingerprint": fingerprint}
+                optimizer_tensors[f"{i}.{key}"] = value.contiguous()
+    tensors = {"weights": model.state_dict(), "optimizer": optimizer_tensors}
+    if average is not None:
+        tensors["average"] = average.state_dict()
+    files = {}
+    for name, values in tensors.items():
+        files[name] = f"{name}.e{epoch}.safetensors"
+        tmp = folder / f"{files[name]}.tmp"
+        save_file({k: v.contiguous() for k, v in values.items()}, str(tmp))
+        os.replace(tmp, folder / files[name])
+    info = {
+        "epoch": epoch, "step": step, "history": history, "fingerprint": fingerprint,
+        "files": files,
+    }  # fmt: skip
     tmp = folder / "state.json.tmp"
     tmp.write_text(json.dumps(info, indent=1))
     os.replace(tmp, folder / "state.json")
+    for path in folder.glob("*.safetensors"):
+        if path.name not in files.values():
+            path.unlink()  # earlier epochs' files, or the unstamped ones of older runs
 
 
 def _load_state(out: Path, model, optimizer, fingerprint: dict):
+    """Restore ``model`` and ``optimizer`` from ``state/``; returns ``state.json`` with
+    ``"average"`` (the exported average's state dict, for ``ema_decay``), or None."""
     from safetensors.torch import load_file
 
     folder = out / "state"
@@ -461,14 +484,34 @@ def _load_state(out: Path, model, optimizer, fingerprint: dict):
             f"{out} holds a run with other settings ({info_path}); resume needs the same "
             "dataset and training settings, or use a fresh --out folder"
         )
-    trained, _ = load_model(out / "model")
-    info["exported"] = trained
-    raw_path = folder / "weights.safetensors"
-    if raw_path.is_file():  # the exported model is an average; the optimizer goes on from these
-        model.load_state_dict(load_file(str(raw_path)))
+    files = info.get("files")
+    if files is not None:
+        missing = [f for f in files.values() if not (folder / f).is_file()]
+        if missing:
+            raise ConfigError(
+                f"{info_path} names {missing}, which are not in {folder}: the state is "
+                "incomplete; use a fresh --out folder"
+            )
+        weights = load_file(str(folder / files["weights"]))
+        average = load_file(str(folder / files["average"])) if "average" in files else None
+        tensors = load_file(str(folder / files["optimizer"]))
     else:
-        model.load_state_dict(trained.state_dict())
-    tensors = load_file(str(folder / "optimizer.safetensors"))
+        # A run saved before the state was stamped: its weights are model/'s (or, for an
+        # average, state/weights.safetensors), written before state.json, so they must be of
+        # the same epoch.
+        trained, card = load_model(out / "model")
+        if card.get("metrics", {}).get("epochs") != info["epoch"]:
+            raise ConfigError(
+                f"{out}/model is of epoch {card.get('metrics', {}).get('epochs')} but "
+                f"{info_path} of epoch {info['epoch']}: the run was stopped while saving; "
+                "use a fresh --out folder"
+            )
+        average = trained.state_dict()
+        raw_path = folder / "weights.safetensors"
+        weights = load_file(str(raw_path)) if raw_path.is_file() else average
+        tensors = load_file(str(folder / "optimizer.safetensors"))
+    model.load_state_dict(weights)
+    info["average"] = average
     state = optimizer.state_dict()
     params = [p for g in state["param_groups"] for p in g["params"]]
     state["state"] = {
@@ -655,7 +698,7 @@ def train(
             model, multi_avg_fn=get_ema_multi_avg_fn(config.ema_decay), use_buffers=True
         )
         if info is not None:
-            ema.module.load_state_dict(info["exported"].state_dict())
+            ema.module.load_state_dict(info["average"])
             ema.n_averaged.fill_(step)
     exported = model if ema is None else ema.module
     steps_per_epoch = math.ceil(len(train_idx) / config.batch_size)
@@ -738,8 +781,8 @@ def train(
             val_sets, noise_record, init,
         )  # fmt: skip
         save_model(out / "model", exported, card)
-        raw = None if ema is None else model
-        _save_state(out, optimizer, epoch + 1, step, history, fingerprint, raw)
+        average = None if ema is None else ema.module
+        _save_state(out, optimizer, epoch + 1, step, history, fingerprint, model, average)
         _write_metrics(out, history)
         if epoch + 1 == config.epochs:
             _plot(out, history, results, config.target)
