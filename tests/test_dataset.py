@@ -103,8 +103,13 @@ def test_layout_round_trip(tmp_path):
         "hand_poses": rng.random((130, 7)).astype(np.float32),
         "obj_labels": np.arange(130, dtype=np.int32),
     }
-    write_dataset(tmp_path, arrays, {"note": "x"}, datapoints_per_file=50,
-                  splits={"image_wise": (np.arange(100), np.arange(100, 130))})
+    write_dataset(
+        tmp_path,
+        arrays,
+        {"note": "x"},
+        datapoints_per_file=50,
+        splits={"image_wise": (np.arange(100), np.arange(100, 130))},
+    )
     ds = open_dataset(tmp_path)
     assert ds.datapoints_per_file == [50, 50, 30]
     for name, a in arrays.items():
@@ -126,12 +131,16 @@ def test_opens_a_folder_in_the_authors_layout(tmp_path):
     """Authors' folders: np.savez_compressed files, a config without file sizes."""
     (tmp_path / "tensors").mkdir()
     for k, n in enumerate((100, 100, 17)):
-        np.savez_compressed(tmp_path / "tensors" / f"hand_poses_{k:05d}.npz",
-                            np.full((n, 7), k, np.float32))
-        np.savez_compressed(tmp_path / "tensors" / f"robust_suction_wrench_resistance_{k:05d}.npz",
-                            np.full(n, 0.1 * k, np.float32))
-    (tmp_path / "config.json").write_text(json.dumps(
-        {"datapoints_per_file": 100, "fields": {"hand_poses": {"dtype": "float32"}}}))
+        np.savez_compressed(
+            tmp_path / "tensors" / f"hand_poses_{k:05d}.npz", np.full((n, 7), k, np.float32)
+        )
+        np.savez_compressed(
+            tmp_path / "tensors" / f"robust_suction_wrench_resistance_{k:05d}.npz",
+            np.full(n, 0.1 * k, np.float32),
+        )
+    (tmp_path / "config.json").write_text(
+        json.dumps({"datapoints_per_file": 100, "fields": {"hand_poses": {"dtype": "float32"}}})
+    )
     ds = open_dataset(tmp_path)
     assert ds.num_datapoints == 217 and ds.fields[0] == "hand_poses"
     assert ds.load("hand_poses", 2).shape == (17, 7)
@@ -228,7 +237,8 @@ def test_kill_then_resume_loses_nothing(tiny, tmp_path):
     finished = read_manifest(manifest)
     assert 3 <= len(finished) < 8, "killed in the middle of the run"
     assert not (tmp_path / "run" / "tensors").exists() or not list(
-        (tmp_path / "run" / "tensors").glob("*.npz"))
+        (tmp_path / "run" / "tensors").glob("*.npz")
+    )
     specs_here = write_tiny_objects(tmp_path / "objects", broken=True)
     summary = generate_dataset(specs_here, tmp_path / "run", TINY, resume=True)
     assert summary.tasks_skipped_resume >= 3 and summary.tasks_run <= 5
@@ -275,8 +285,9 @@ def test_image_grasps_are_the_planners_candidates_labelled_on_the_mesh():
     top = T_world_object[:3, 3] + [0.0, 0.0, extents[2] / 2]
     T_world_camera = create_look_at(top + [0.0, 0.0, 0.6], top, up=(0.0, 1.0, 0.0))
     intrinsics = CameraIntrinsics.primesense()
-    image = render_depth(create_scene(obj, T_world_object), intrinsics, T_world_camera,
-                         compute_normals=False)
+    image = render_depth(
+        create_scene(obj, T_world_object), intrinsics, T_world_camera, compute_normals=False
+    )
     T_camera_object = invert_transform(T_world_camera) @ T_world_object
     seen, rwr, sealed = compute_image_grasps(
         obj, image, T_world_object, T_camera_object, config, np.random.default_rng(0)
@@ -343,8 +354,7 @@ def test_bad_configuration_and_objects(tmp_path):
     with pytest.raises(ConfigError, match="unique"):
         generate_dataset([MeshSpec("a", tmp_path / "a.obj")] * 2, tmp_path / "o", TINY)
     with pytest.raises(ConfigError, match="backend"):
-        generate_dataset([MeshSpec("a", tmp_path / "a.obj")], tmp_path / "o", TINY,
-                         backend="spark")
+        generate_dataset([MeshSpec("a", tmp_path / "a.obj")], tmp_path / "o", TINY, backend="spark")
 
 
 def test_torch_adapter_streams_batches(tmp_path):
@@ -373,13 +383,28 @@ def test_every_preset_keeps_the_data_discipline(name):
     seeds = {"train": set(), "val": set()}
     for source in preset.sources:
         if source.kind == "generated":
-            assert source.seed != 0 and source.count > 0
-            seeds[source.role].add(source.seed)
+            assert source.seed != 0 and source.count > 0 and source.families != "held-out"
+            seeds[source.role].add((source.families, source.seed))
         else:
             urdfs = set(range(source.start, source.stop))
             assert urdfs and not urdfs & set(TEST_RANDOM_URDFS)
             assert urdfs <= set(range(0, 800) if source.role == "train" else range(800, 900))
     assert seeds["train"] and seeds["val"] and not seeds["train"] & seeds["val"]
+
+
+def test_household_preset_is_dexnet3_image_with_open_containers_added():
+    """``dexnet3-image-household`` keeps every ``dexnet3-image`` source as it is and adds the
+    household family set's objects; no preset may draw the held-out validation families."""
+    from suctionkit.dataset.presets import ObjectSource, get_preset
+
+    home, image = get_preset("dexnet3-image-household"), get_preset("dexnet3-image")
+    assert home.config == image.config
+    assert home.sources[: len(image.sources)] == image.sources
+    added = home.sources[len(image.sources) :]
+    assert {(s.role, s.families) for s in added} == {("train", "household"), ("val", "household")}
+    assert [s.folder_name for s in added] == ["train_household_s7", "val_household_s8"]
+    with pytest.raises(ConfigError, match="held-out ones are for validation"):
+        ObjectSource("generated", "train", seed=5, count=3, families="held-out")
 
 
 def test_full_preset_is_dexnet3_image_on_every_training_object():

@@ -244,6 +244,7 @@ def test_training_recipes_are_deterministic_and_of_the_training_families():
 
 def test_held_out_families_share_nothing_with_the_training_or_test_families():
     from suctionkit.objects.heldout import FAMILIES as HELD_OUT
+    from suctionkit.objects.household import FAMILIES as HOUSEHOLD
     from suctionkit.objects.novel import FAMILIES as TRAINING
 
     def names(table):
@@ -253,6 +254,10 @@ def test_held_out_families_share_nothing_with_the_training_or_test_families():
 
     held_families, held_generators = names(HELD_OUT)
     train_families, train_generators = names(TRAINING)
+    home_families, home_generators = names(HOUSEHOLD)
+    assert not home_families & train_families and not home_generators & train_generators
+    train_families |= home_families
+    train_generators |= home_generators
     bundled = gen.build_recipes(np.random.default_rng(0))
     assert not held_families & (train_families | {r.name for r in bundled})
     assert not held_generators & (train_generators | {r.generator for r in bundled})
@@ -262,6 +267,8 @@ def test_held_out_families_share_nothing_with_the_training_or_test_families():
     assert {r.generator for r in gen.build_training_recipes(seed=7, count=30)} <= (train_generators)
     with pytest.raises(ValueError, match="did you mean 'held-out'"):
         gen.build_training_recipes(seed=7, count=3, families="heldout")
+    with pytest.raises(ValueError, match="household families have no family.*'typical'"):
+        gen.build_training_recipes(seed=7, count=3, classes=["basic"], families="household")
 
 
 @pytest.mark.parametrize(

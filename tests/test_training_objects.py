@@ -71,21 +71,24 @@ def test_descriptors():
     }
 
 
-HELD_OUT_SEEDS = (1, 2)
-"""Seeds of held-out validation objects checked too (6 families: 5 objects each over both)."""
+OTHER_FAMILY_SEEDS = {"held-out": (1, 2), "household": (7, 8)}
+"""Seeds of the other family sets checked too: the held-out validation families (6 families,
+5 objects each over both seeds) and the household one (those of ``dexnet3-image-household``'s
+training and validation objects, 15 each)."""
 
 
 @pytest.fixture(scope="module")
 def generated(tmp_path_factory):
-    """``{key: (manifest, objects)}`` of the training/validation objects of seeds 1-4
-    (key the seed) and the held-out validation objects of seeds 1-2 (key ``-seed``)."""
+    """``{(families, seed): (manifest, objects)}`` of the training/validation objects of seeds
+    1-4 and of :data:`OTHER_FAMILY_SEEDS`."""
     out = {}
-    for seed in SEEDS:
-        folder = tmp_path_factory.mktemp(f"objects_s{seed}")
-        out[seed] = generate_objects(folder, seed=seed, count=COUNT)
-    for seed in HELD_OUT_SEEDS:
-        folder = tmp_path_factory.mktemp(f"held_out_s{seed}")
-        out[-seed] = generate_objects(folder, seed=seed, count=COUNT, families="held-out")
+    seeds = {"training": SEEDS, **OTHER_FAMILY_SEEDS}
+    for families, family_seeds in seeds.items():
+        for seed in family_seeds:
+            folder = tmp_path_factory.mktemp(f"{families}_s{seed}")
+            out[families, seed] = generate_objects(
+                folder, seed=seed, count=COUNT, families=families
+            )
     return out
 
 
@@ -105,7 +108,7 @@ def test_no_generated_object_is_of_a_test_family(generated):
     test_generators = {e["generator"] for e in BUNDLED}
     test_names = {e["name"] for e in BUNDLED}
     for key, (manifest, _) in generated.items():
-        seed = abs(key)
+        seed = key[1]
         for entry in manifest["objects"]:
             family = entry["name"].rsplit(f"_s{seed}_", 1)[0]
             assert entry["generator"] not in test_generators, (key, entry["name"])
@@ -114,17 +117,21 @@ def test_no_generated_object_is_of_a_test_family(generated):
 
 def test_no_generated_object_is_a_scaled_copy_of_a_test_mesh(generated, test_descriptors):
     copies = {}
-    for seed, (_, objects) in generated.items():
+    for (families, seed), (_, objects) in generated.items():
         for name, obj in objects.items():
             found = copy_of(shape_descriptor(obj.trimesh), test_descriptors)
             if found:
-                copies[f"s{seed}/{name}"] = found
+                copies[f"{families} s{seed}/{name}"] = found
     assert not copies, f"generated objects that copy test meshes: {copies}"
 
 
 def test_counts_per_class_are_kept(generated):
-    """Every class gets its share of every seed's objects (none is dropped)."""
-    for seed, (manifest, _) in generated.items():
+    """Every class gets its share of every seed's objects (none is dropped); the household
+    set has Typical families only."""
+    for (families, seed), (manifest, _) in generated.items():
         classes = [e["class"] for e in manifest["objects"]]
+        if families == "household":
+            assert classes == ["typical"] * COUNT, (seed, classes)
+            continue
         for cls in ("basic", "typical", "adversarial"):
-            assert classes.count(cls) == COUNT // 3, (seed, classes)
+            assert classes.count(cls) == COUNT // 3, (families, seed, classes)

@@ -54,9 +54,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     gen.add_argument("--classes", type=_names, default=OBJECT_CLASSES, metavar="A,B",
                      help=f"with --count: classes to draw from, in turn "
                      f"(default {','.join(OBJECT_CLASSES)})")  # fmt: skip
-    gen.add_argument("--families", choices=("training", "held-out"), default="training",
-                     help="with --count: the training families (default) or the held-out "
-                     "ones, validation objects of shapes no network trains on "
+    gen.add_argument("--families", choices=("training", "household", "held-out"),
+                     default="training",
+                     help="with --count: the training families (default), the household ones "
+                     "(open containers, rounded solids: suctionkit.objects.household), or the "
+                     "held-out ones, validation objects of shapes no network trains on "
                      "(suctionkit.objects.heldout)")  # fmt: skip
     gen.add_argument("--out", type=Path, default=None, metavar="DIR",
                      help="output folder (default fixtures/objects without --count; "

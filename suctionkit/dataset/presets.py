@@ -25,6 +25,11 @@ validation objects, so a model's object-wise figure is measured on objects it ne
     same validation objects as ``dexnet3``. 1,400 training objects (the paper's 1,500 in all),
     twice ``dexnet3``'s 700 (round 8's rule 10, ``docs/results/validation_round8_rule.md``;
     its measurements in ``docs/results/validation_round8.json``).
+``dexnet3-image-household``
+    ``dexnet3-image`` with the open containers of :mod:`suctionkit.objects.household` added:
+    60 training objects (household seed 7) and 15 validation objects (household seed 8), all
+    Typical. Every other object, and every draw of them, is ``dexnet3-image``'s (round 11,
+    rule 15, ``docs/results/validation_round11_rule15.md``).
 ``dexnet4-heap``
     Bin picking (Dex-Net 4.0-style heaps): the objects of ``dexnet3`` settled in the bin
     protocol's bin, 1-6 per heap (``scene="heap"``), 300 heaps (each drawn from training
@@ -38,8 +43,10 @@ validation objects, so a model's object-wise figure is measured on objects it ne
     objects): 160 training objects (seed 3) and 40 validation objects (seed 4), 150 grasps, 3
     stable poses, 5 images per pose.
 
-Generated objects come from the training families of :mod:`suctionkit.objects.novel`, none of
-which the test set holds (before issue 16 they were scaled copies of the test families).
+Generated objects come from the training families of :mod:`suctionkit.objects.novel` (and,
+for ``dexnet3-image-household``, :mod:`suctionkit.objects.household`), none of which the test
+set holds (before issue 16 they were scaled copies of the test families). No preset draws the
+held-out families of :mod:`suctionkit.objects.heldout`.
 
 Sizes were chosen so that generation takes minutes and a model trains within the hour on two
 CPU cores (issue 12); the paper's Dex-Net 3.0 is larger (2.8 M datapoints, 1,500 objects).
@@ -72,6 +79,9 @@ class ObjectSource:
     seed, count : int
         Generated objects: the seed and number (spread over ``classes`` in turn).
     classes : tuple of str
+    families : str
+        Generated objects: ``"training"`` or ``"household"``
+        (:data:`suctionkit.objects.catalog.FAMILY_SETS`; never ``"held-out"``).
     start, stop : int
         ``random_urdfs`` ``start`` to ``stop - 1``.
     """
@@ -83,10 +93,23 @@ class ObjectSource:
     classes: tuple[str, ...] = OBJECT_CLASSES
     start: int = 0
     stop: int = 0
+    families: str = "training"
 
     def __post_init__(self) -> None:
         if self.kind == "generated" and self.seed == 0:
             raise ConfigError("generated objects with seed 0 are the bundled test set")
+        if self.families not in ("training", "household"):
+            raise ConfigError(
+                f"families={self.families!r}: a dataset draws from the training or household "
+                "families only (the held-out ones are for validation)"
+            )
+
+    @property
+    def folder_name(self) -> str:
+        """The folder of generated objects under a preset's object cache."""
+        if self.families == "training":
+            return f"{self.role}_s{self.seed}"
+        return f"{self.role}_{self.families}_s{self.seed}"
         if self.kind == "random_urdfs" and set(range(self.start, self.stop)) & set(
             TEST_RANDOM_URDFS
         ):
@@ -119,6 +142,14 @@ DEXNET3_FULL_SOURCES = (
 """The objects of ``dexnet3-image-full``: every training object DESIGN.md allows, the
 validation objects of ``dexnet3``."""
 
+HOUSEHOLD_SOURCES = (
+    *DEXNET3_SOURCES,
+    ObjectSource("generated", "train", seed=7, count=60, families="household"),
+    ObjectSource("generated", "val", seed=8, count=15, families="household"),
+)
+"""The objects of ``dexnet3-image-household``: those of ``dexnet3`` and 60 + 15 open
+containers (:mod:`suctionkit.objects.household`; round 11, rule 15)."""
+
 IMAGE_CONFIG = DatasetConfig(
     stable_poses=3,
     images_per_pose=5,
@@ -148,6 +179,13 @@ PRESETS = {
         "random_urdfs 000-799",
         IMAGE_CONFIG,
         DEXNET3_FULL_SOURCES,
+    ),
+    "dexnet3-image-household": Preset(
+        "dexnet3-image-household",
+        "dexnet3-image with 60 training and 15 validation open containers (bowls, cups, "
+        "lidless boxes) added",
+        IMAGE_CONFIG,
+        HOUSEHOLD_SOURCES,
     ),
     "dexnet4-heap": Preset(
         "dexnet4-heap",
@@ -192,8 +230,9 @@ def get_preset(name: str) -> Preset:
 def build_preset_objects(preset: Preset, folder: str | Path, repair: str | None = None):
     """The specs of a preset's objects, writing its generated objects under ``folder``.
 
-    Generated objects go to ``folder/<role>_s<seed>/`` (rebuilt only if missing; generation
-    is deterministic). Returns ``(specs, val_names)``.
+    Generated objects go to ``folder/<role>_s<seed>/`` (``<role>_<families>_s<seed>/`` for
+    other family sets; rebuilt only if missing; generation is deterministic). Returns
+    ``(specs, val_names)``.
     """
     from suctionkit.objects import generate_objects, load_object_folder, load_pybullet_objects
     from suctionkit.repair import DEFAULT_REPAIR
@@ -203,10 +242,13 @@ def build_preset_objects(preset: Preset, folder: str | Path, repair: str | None 
     specs, val_names = [], []
     for source in preset.sources:
         if source.kind == "generated":
-            out = folder / f"{source.role}_s{source.seed}"
+            out = folder / source.folder_name
             if not (out / MANIFEST_NAME).exists():
                 log.info("generating %d objects (seed %d) in %s", source.count, source.seed, out)
-                generate_objects(out, seed=source.seed, count=source.count, classes=source.classes)
+                generate_objects(
+                    out, seed=source.seed, count=source.count, classes=source.classes,
+                    families=source.families,
+                )  # fmt: skip
             group = list(load_object_folder(out, repair=repair))
         elif source.kind == "random_urdfs":
             names = [f"random_{i:03d}" for i in range(source.start, source.stop)]

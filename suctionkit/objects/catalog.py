@@ -14,7 +14,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from suctionkit.errors import ConfigError, MeshError, did_you_mean
-from suctionkit.objects import adversarial, basic, heldout, novel, typical
+from suctionkit.objects import adversarial, basic, heldout, household, novel, typical
 from suctionkit.objects.classes import OBJECT_CLASSES
 from suctionkit.objects.primitives import trimesh_module
 from suctionkit.objects.recipes import LIMITS, Limits, ObjectRecipe, mm
@@ -28,7 +28,7 @@ manifests as ``training_families_version``; bumped whenever they change the writ
 
 GENERATORS: dict[str, Callable] = {
     f.__name__: f
-    for module in (basic, typical, adversarial, novel, heldout)
+    for module in (basic, typical, adversarial, novel, household, heldout)
     for f in module.GENERATORS
 }
 """Generator functions by name, as recorded in the manifest's ``generator`` field."""
@@ -72,10 +72,14 @@ def build_recipes(rng: np.random.Generator) -> list[ObjectRecipe]:
     return recipes
 
 
-FAMILY_SETS = ("training", "held-out")
+FAMILY_SETS = ("training", "household", "held-out")
 """Which families :func:`build_training_recipes` draws from: ``"training"``
-(:mod:`suctionkit.objects.novel`, for datasets and validation) or ``"held-out"``
-(:mod:`suctionkit.objects.heldout`, validation only: no network trains on them)."""
+(:mod:`suctionkit.objects.novel`, for datasets and validation), ``"household"``
+(:mod:`suctionkit.objects.household`, open containers and rounded solids, added to datasets in
+round 11 with a stream of their own) or ``"held-out"`` (:mod:`suctionkit.objects.heldout`,
+validation only: no network trains on them)."""
+FAMILY_STREAMS = {"training": 2, "held-out": 3, "household": 4}
+"""The second word of each family set's random stream (``default_rng([seed, stream])``)."""
 
 
 def family_table(families: str = "training") -> dict:
@@ -85,7 +89,7 @@ def family_table(families: str = "training") -> dict:
             f"families={families!r} is unknown{did_you_mean(families, FAMILY_SETS)} "
             f"(known: {list(FAMILY_SETS)})"
         )
-    return novel.FAMILIES if families == "training" else heldout.FAMILIES
+    return {"training": novel, "household": household, "held-out": heldout}[families].FAMILIES
 
 
 def build_training_recipes(
@@ -118,7 +122,8 @@ def build_training_recipes(
     families : str
         One of :data:`FAMILY_SETS`: the training families (the default) or the held-out
         families of :mod:`suctionkit.objects.heldout`, for validation on shapes no network
-        has trained on (same seed, other objects: the two sets never share a family).
+        has trained on, or the household families (same seed, other objects: the sets never
+        share a family). Classes a set has no family of are left out.
 
     Returns
     -------
@@ -142,9 +147,15 @@ def build_training_recipes(
                 f"class {cls!r} is unknown{did_you_mean(cls, OBJECT_CLASSES)} "
                 f"(known: {list(OBJECT_CLASSES)})"
             )
+    classes = [cls for cls in classes if table[cls]]
+    if not classes:
+        raise ConfigError(
+            f"the {families} families have no family of the classes asked for "
+            f"(they have: {[c for c in OBJECT_CLASSES if table[c]]})"
+        )
     # Stream 2: neither the bundled (seed 0) draws nor the former scaled-variant stream 1;
-    # the held-out families draw from stream 3.
-    rng = np.random.default_rng([int(seed), 2 if families == "training" else 3])
+    # the other family sets have streams of their own.
+    rng = np.random.default_rng([int(seed), FAMILY_STREAMS[families]])
     order = {cls: rng.permutation(len(table[cls])) for cls in classes}
     recipes = []
     for i in range(int(count)):

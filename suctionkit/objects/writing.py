@@ -95,7 +95,8 @@ def generate_objects(
     classes : sequence of str
         With ``count``: the classes to draw from, in turn.
     families : str
-        With ``count``: ``"training"`` or ``"held-out"`` (validation only; see
+        With ``count``: ``"training"``, ``"household"`` (see
+        :mod:`suctionkit.objects.household`) or ``"held-out"`` (validation only; see
         :mod:`suctionkit.objects.heldout`), recorded as the manifest's ``families``.
 
     Returns
@@ -120,7 +121,7 @@ def generate_objects(
             f"suctionkit generated objects: {count} new objects of the {families} families, "
             f"none in the test set ({', '.join(dict.fromkeys(classes))}), seed {seed}"
         )
-        if families != "training":
+        if families == "held-out":
             description += "; for validation only, never for training"
     if names is not None:
         unknown = sorted(set(names) - {r.name for r in recipes})
@@ -168,6 +169,10 @@ def _family_fields(families: str) -> dict:
     """The manifest fields that say which family set a generated folder was drawn from."""
     if families == "training":
         return {"training_families_version": TRAINING_FAMILIES_VERSION}
+    if families == "household":
+        from suctionkit.objects.household import HOUSEHOLD_FAMILIES_VERSION
+
+        return {"families": families, "household_families_version": HOUSEHOLD_FAMILIES_VERSION}
     from suctionkit.objects.heldout import HELD_OUT_FAMILIES_VERSION
 
     return {"families": families, "held_out_families_version": HELD_OUT_FAMILIES_VERSION}
