@@ -10,6 +10,8 @@ live in the core. Modules:
 ``recipes``        what a recipe is, materials, graspable limits
 ``catalog``        every generator by name, the bundled recipes, training recipes
 ``novel``          the training families (none of them in the test set)
+``household``      open containers, a family set added to datasets in round 11
+``heldout``        validation-only families: no dataset draws them
 ``writing``        OBJ and manifest text, :func:`generate_objects`
 ``contact_sheet``  a PNG of a set
 ``spec``           :class:`ObjectSpec`, :class:`ObjectSet`, cached loading
