@@ -21,6 +21,12 @@ Runs on the bundled test objects are refused: the test set chooses nothing.
 are resampled with replacement N times, the same draw for the baseline and the candidate (both
 ran the same objects: a paired bootstrap over objects, from each run's ``trials.jsonl``), and
 the share of draws whose gain reaches ``--min-gain`` is reported beside it.
+
+``--score-classes typical`` scores other classes than Basic + Typical, for sets that hold only
+some classes (the open-container sets of rule 15 are Typical only): the score is the mean of
+those classes' success rates, its keys are named after them (``mean_typical``,
+``typical_gain``; the default gives ``mean_basic_typical``), and AP is compared on every class
+that all the runs hold.
 """
 
 from __future__ import annotations
@@ -55,7 +61,9 @@ def load_run(spec: str) -> dict:
         raise SystemExit(f"{spec}: no planner {planner!r} in the run (it has {sorted(by_class)})")
     rows = by_class[planner]
     return {
-        c: (rows[c]["success_rate"]["successes"], rows[c]["trials"], rows[c]["ap"]) for c in CLASSES
+        c: (rows[c]["success_rate"]["successes"], rows[c]["trials"], rows[c]["ap"])
+        for c in CLASSES
+        if c in rows
     }
 
 
@@ -83,17 +91,22 @@ def load_object_counts(spec: str) -> dict:
 
 
 def bootstrap_gain(
-    base_specs: list[str], cand_specs: list[str], resamples: int, min_gain: float, seed: int = 0
+    base_specs: list[str],
+    cand_specs: list[str],
+    resamples: int,
+    min_gain: float,
+    seed: int = 0,
+    score_classes: tuple[str, ...] = ("basic", "typical"),
 ) -> dict:
-    """Paired bootstrap over objects of the candidate's mean Basic + Typical gain (points):
-    the 95 % interval and the share of draws with a gain of at least ``min_gain`` (or above 0
-    when ``min_gain`` is 0)."""
+    """Paired bootstrap over objects of the candidate's mean score gain (points; the score is
+    the mean success of ``score_classes``): the 95 % interval and the share of draws with a gain
+    of at least ``min_gain`` (or above 0 when ``min_gain`` is 0)."""
     rng = np.random.default_rng(seed)
     gain = np.zeros(resamples)
     for base_spec, cand_spec in zip(base_specs, cand_specs):
         base, cand = load_object_counts(base_spec), load_object_counts(cand_spec)
         per_class = []
-        for c in ("basic", "typical"):
+        for c in score_classes:
             if set(base[c]) != set(cand[c]) or not base[c]:
                 raise SystemExit(
                     f"{base_spec} and {cand_spec}: not the same {c} objects; a paired "
@@ -106,7 +119,7 @@ def bootstrap_gain(
             rate_b = b[draw, 0].sum(axis=1) / b[draw, 1].sum(axis=1)
             rate_k = k[draw, 0].sum(axis=1) / k[draw, 1].sum(axis=1)
             per_class.append(100.0 * (rate_k - rate_b))
-        gain += (per_class[0] + per_class[1]) / 2
+        gain += sum(per_class) / len(per_class)
     gain /= len(base_specs)
     reached = gain >= min_gain if min_gain > 0 else gain > 0
     low, high = np.percentile(gain, [2.5, 97.5])
@@ -118,38 +131,53 @@ def bootstrap_gain(
     }
 
 
-def summarise(runs: list[dict]) -> dict:
-    """Basic + Typical success per set and their mean, mean Adversarial success, mean AP per
-    class, in percent."""
+def summarise(runs: list[dict], score_classes: tuple[str, ...] = ("basic", "typical")) -> dict:
+    """The score (mean success of ``score_classes``) per set and its mean, mean Adversarial
+    success where the runs hold Adversarial objects, and mean AP of every class all the runs
+    hold, in percent. The score's keys are named after its classes (``mean_basic_typical``)."""
 
     def pct(row):
         return 100.0 * row[0] / row[1]
 
-    basic_typical = [(pct(r["basic"]) + pct(r["typical"])) / 2 for r in runs]
-    return {
-        "basic_typical_by_set": [round(v, 2) for v in basic_typical],
-        "mean_basic_typical": round(sum(basic_typical) / len(runs), 2),
-        "mean_adversarial": round(sum(pct(r["adversarial"]) for r in runs) / len(runs), 2),
-        "mean_ap": {c: round(100.0 * sum(r[c][2] for r in runs) / len(runs), 2) for c in CLASSES},
+    for i, r in enumerate(runs):
+        missing = [c for c in score_classes if c not in r]
+        if missing:
+            raise SystemExit(f"run {i + 1} has no {missing} objects to score (--score-classes)")
+    label = "_".join(score_classes)
+    held = [c for c in CLASSES if all(c in r for r in runs)]
+    score = [sum(pct(r[c]) for c in score_classes) / len(score_classes) for r in runs]
+    summary = {
+        f"{label}_by_set": [round(v, 2) for v in score],
+        f"mean_{label}": round(sum(score) / len(runs), 2),
     }
+    if "adversarial" in held:
+        summary["mean_adversarial"] = round(sum(pct(r["adversarial"]) for r in runs) / len(runs), 2)
+    summary["mean_ap"] = {c: round(100.0 * sum(r[c][2] for r in runs) / len(runs), 2) for c in held}
+    return summary
 
 
-def choose(summaries: dict, ap_tolerance: float, min_gain: float = 0.0) -> dict:
+def choose(
+    summaries: dict,
+    ap_tolerance: float,
+    min_gain: float = 0.0,
+    score_classes: tuple[str, ...] = ("basic", "typical"),
+) -> dict:
     """Each candidate against the first (the baseline): passes or not, and why. Without a
     margin (``min_gain`` 0) the candidate must be strictly higher; with one, at least that much
     higher."""
+    label = "_".join(score_classes)
     names = list(summaries)
     base = summaries[names[0]]
     verdicts = {}
     for name in names[1:]:
         s = summaries[name]
-        ap_drop = {c: round(base["mean_ap"][c] - s["mean_ap"][c], 2) for c in CLASSES}
-        gain = round(s["mean_basic_typical"] - base["mean_basic_typical"], 2)
+        ap_drop = {c: round(base["mean_ap"][c] - s["mean_ap"][c], 2) for c in base["mean_ap"]}
+        gain = round(s[f"mean_{label}"] - base[f"mean_{label}"], 2)
         higher = gain >= min_gain if min_gain > 0 else gain > 0
         ap_ok = all(d <= ap_tolerance for d in ap_drop.values())
         verdicts[name] = {
             "passes": bool(higher and ap_ok),
-            "basic_typical_gain": gain,
+            f"{label}_gain": gain,
             "ap_drop": ap_drop,
         }
     return verdicts
@@ -164,7 +192,13 @@ def main(argv=None) -> int:
         type=float,
         default=0.0,
         metavar="POINTS",
-        help="the least mean Basic + Typical gain that passes (default 0: strictly higher)",
+        help="the least mean score gain that passes (default 0: strictly higher)",
+    )
+    parser.add_argument(
+        "--score-classes",
+        default="basic,typical",
+        metavar="A,B",
+        help="the classes whose mean success is the score (default basic,typical)",
     )
     parser.add_argument(
         "--bootstrap",
@@ -175,6 +209,10 @@ def main(argv=None) -> int:
     )
     parser.add_argument("--json", type=Path, help="write the summaries and verdicts here")
     args = parser.parse_args(argv)
+    score_classes = tuple(c for c in args.score_classes.split(",") if c)
+    if not score_classes or set(score_classes) - set(CLASSES):
+        parser.error(f"--score-classes: classes among {','.join(CLASSES)}")
+    label = "_".join(score_classes)
 
     runs, specs_of = {}, {}
     for item in args.candidates:
@@ -188,37 +226,40 @@ def main(argv=None) -> int:
         parser.error(f"every candidate needs the same number of runs (got {sorted(counts)})")
     if len(runs) < 2:
         parser.error("name a baseline and at least one candidate")
-    summaries = {name: summarise(r) for name, r in runs.items()}
-    verdicts = choose(summaries, args.ap_tolerance, args.min_gain)
+    summaries = {name: summarise(r, score_classes) for name, r in runs.items()}
+    verdicts = choose(summaries, args.ap_tolerance, args.min_gain, score_classes)
     if args.bootstrap < 0:
         parser.error("--bootstrap: a number of draws >= 0")
     if args.bootstrap:
         first = next(iter(specs_of))
         for name in verdicts:
             verdicts[name]["bootstrap"] = bootstrap_gain(
-                specs_of[first], specs_of[name], args.bootstrap, args.min_gain
+                specs_of[first], specs_of[name], args.bootstrap, args.min_gain, 0, score_classes
             )
 
-    print(f"{'candidate':24s} {'B+T by set':32s} {'mean B+T':>8s} {'adv':>6s}  AP B/T/A")
+    short = "+".join(c[0].upper() for c in score_classes)  # B+T by default
+    held = list(next(iter(summaries.values()))["mean_ap"])
+    ap_head = "/".join(c[0].upper() for c in held)
+    print(
+        f"{'candidate':24s} {short + ' by set':32s} {'mean ' + short:>8s} {'adv':>6s}  AP {ap_head}"
+    )
     for name, s in summaries.items():
-        by_set = " ".join(f"{v:6.2f}" for v in s["basic_typical_by_set"])
-        ap = " / ".join(f"{s['mean_ap'][c]:.1f}" for c in CLASSES)
-        print(
-            f"{name:24s} {by_set:32s} {s['mean_basic_typical']:8.2f} "
-            f"{s['mean_adversarial']:6.2f}  {ap}"
-        )
+        by_set = " ".join(f"{v:6.2f}" for v in s[f"{label}_by_set"])
+        ap = " / ".join(f"{s['mean_ap'][c]:.1f}" for c in held)
+        adversarial = f"{s['mean_adversarial']:6.2f}" if "mean_adversarial" in s else f"{'-':>6s}"
+        print(f"{name:24s} {by_set:32s} {s[f'mean_{label}']:8.2f} {adversarial}  {ap}")
     baseline = next(iter(summaries))
     for name, v in verdicts.items():
         word = "passes" if v["passes"] else "fails"
         print(
-            f"{name} {word} against {baseline}: B+T {v['basic_typical_gain']:+.2f}, AP drop "
-            + " / ".join(f"{v['ap_drop'][c]:+.2f}" for c in CLASSES)
+            f"{name} {word} against {baseline}: {short} {v[f'{label}_gain']:+.2f}, AP drop "
+            + " / ".join(f"{v['ap_drop'][c]:+.2f}" for c in held)
             + f" (tolerance {args.ap_tolerance:g}, least gain {args.min_gain:g})"
         )
         if "bootstrap" in v:
             b = v["bootstrap"]
             print(
-                f"  paired bootstrap over objects ({b['resamples']} draws): B+T gain 95 % "
+                f"  paired bootstrap over objects ({b['resamples']} draws): {short} gain 95 % "
                 f"[{b['gain_ci95'][0]:+.2f}, {b['gain_ci95'][1]:+.2f}], share of draws "
                 f"reaching the least gain {b['share_reaching_min_gain']:.3f}"
             )
@@ -229,6 +270,7 @@ def main(argv=None) -> int:
                     "command": "python scripts/validation_choice.py "
                     + " ".join(sys.argv[1:] if argv is None else argv),
                     "baseline": baseline,
+                    "score_classes": list(score_classes),
                     "min_gain": args.min_gain,
                     "ap_tolerance": args.ap_tolerance,
                     "summaries": summaries,

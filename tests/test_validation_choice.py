@@ -145,3 +145,35 @@ def test_the_paired_bootstrap_brackets_the_gain_and_pairs_the_objects(tmp_path):
     )
     with pytest.raises(SystemExit, match="not the same basic objects"):
         vc.main([f"base={base}", f"other={other}", "--bootstrap", "10"])
+
+
+def test_sets_of_one_class_are_scored_on_that_class(tmp_path, capsys):
+    vc = load_script("validation_choice")
+    base = {"typical": (150, 180, 0.96)}
+    plus3 = {"typical": (156, 180, 0.95)}  # +3.34 points (rounded means), AP 1 lower
+    plus3_ap = {"typical": (156, 180, 0.93)}  # the same gain, AP 3 lower
+    named = (("b", base), ("c", plus3), ("d", plus3_ap))
+    runs = {n: ",".join(fake_run(tmp_path / f"{n}{i}", c) for i in range(2)) for n, c in named}
+    out = tmp_path / "choice.json"
+    args = [f"{k}={v}" for k, v in runs.items()]
+    args += ["--score-classes", "typical", "--min-gain", "3", "--json", str(out)]
+    assert vc.main(args) == 0
+    result = json.loads(out.read_text())
+    assert result["score_classes"] == ["typical"]
+    assert result["summaries"]["b"] == {
+        "typical_by_set": [83.33, 83.33],
+        "mean_typical": 83.33,
+        "mean_ap": {"typical": 96.0},
+    }
+    assert result["verdicts"]["c"] == {
+        "passes": True,
+        "typical_gain": 3.34,
+        "ap_drop": {"typical": 1.0},
+    }
+    assert result["verdicts"]["d"]["passes"] is False
+    assert "c passes against b: T +3.34" in capsys.readouterr().out
+    # Scoring Basic + Typical (the default) on Typical-only runs is refused by name.
+    with pytest.raises(SystemExit, match=r"no \['basic'\] objects"):
+        vc.main([f"{k}={v}" for k, v in runs.items()])
+    with pytest.raises(SystemExit):
+        vc.main([f"{k}={v}" for k, v in runs.items()] + ["--score-classes", "plates"])
