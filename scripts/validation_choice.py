@@ -121,7 +121,7 @@ def bootstrap_gain(
             per_class.append(100.0 * (rate_k - rate_b))
         gain += sum(per_class) / len(per_class)
     gain /= len(base_specs)
-    reached = gain >= min_gain if min_gain > 0 else gain > 0
+    reached = gain >= min_gain if min_gain != 0 else gain > 0
     low, high = np.percentile(gain, [2.5, 97.5])
     return {
         "resamples": resamples,
@@ -164,7 +164,7 @@ def choose(
 ) -> dict:
     """Each candidate against the first (the baseline): passes or not, and why. Without a
     margin (``min_gain`` 0) the candidate must be strictly higher; with one, at least that much
-    higher."""
+    higher; a negative margin is a non-inferiority rule (at most that much lower passes)."""
     label = "_".join(score_classes)
     names = list(summaries)
     base = summaries[names[0]]
@@ -173,7 +173,7 @@ def choose(
         s = summaries[name]
         ap_drop = {c: round(base["mean_ap"][c] - s["mean_ap"][c], 2) for c in base["mean_ap"]}
         gain = round(s[f"mean_{label}"] - base[f"mean_{label}"], 2)
-        higher = gain >= min_gain if min_gain > 0 else gain > 0
+        higher = gain >= min_gain if min_gain != 0 else gain > 0
         ap_ok = all(d <= ap_tolerance for d in ap_drop.values())
         verdicts[name] = {
             "passes": bool(higher and ap_ok),

@@ -177,3 +177,27 @@ def test_sets_of_one_class_are_scored_on_that_class(tmp_path, capsys):
         vc.main([f"{k}={v}" for k, v in runs.items()])
     with pytest.raises(SystemExit):
         vc.main([f"{k}={v}" for k, v in runs.items()] + ["--score-classes", "plates"])
+
+
+def test_a_negative_margin_is_a_non_inferiority_rule(tmp_path):
+    vc = load_script("validation_choice")
+    base = {"basic": (80, 100, 0.95), "typical": (60, 100, 0.80), "adversarial": (50, 100, 0.9)}
+    level = dict(base)  # B+T +0.0
+    minus_half = {**base, "basic": (79, 100, 0.95)}  # B+T -0.5
+    minus_one = {**base, "basic": (78, 100, 0.95)}  # B+T -1.0
+    named = (("b", base), ("level", level), ("mh", minus_half), ("m1", minus_one))
+    runs = {n: fake_run(tmp_path / n, c) for n, c in named}
+    out = tmp_path / "choice.json"
+    args = [f"{k}={v}" for k, v in runs.items()] + ["--min-gain", "-0.5", "--json", str(out)]
+    assert vc.main(args) == 0
+    verdicts = json.loads(out.read_text())["verdicts"]
+    assert verdicts["level"]["passes"] is True
+    assert verdicts["mh"]["passes"] is True
+    assert verdicts["m1"] == {
+        "passes": False,
+        "basic_typical_gain": -1.0,
+        "ap_drop": {"basic": 0.0, "typical": 0.0, "adversarial": 0.0},
+    }
+    # Without a margin a level candidate does not pass: strictly higher is needed.
+    assert vc.main([f"b={runs['b']}", f"level={runs['level']}", "--json", str(out)]) == 0
+    assert json.loads(out.read_text())["verdicts"]["level"]["passes"] is False
