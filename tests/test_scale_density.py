@@ -43,3 +43,31 @@ def test_a_scaled_copy_changes_only_the_densities_and_refuses_to_overwrite(tmp_p
     with pytest.raises(SystemExit, match="'b' has no density_kg_m3"):
         sd.main([str(src), str(tmp_path / "y"), "2"])
     assert not (tmp_path / "y").exists()
+
+
+def test_classes_scales_only_the_named_classes(tmp_path):
+    sd = load_script("scale_density")
+    src = tmp_path / "val"
+    objects = []
+    for name, cls in (("a", "basic"), ("b", "typical"), ("c", "adversarial")):
+        (src / cls).mkdir(parents=True)
+        (src / cls / f"{name}.obj").write_text("v 0 0 0\n")
+        objects.append(
+            {
+                "name": name,
+                "class": cls,
+                "file": f"{cls}/{name}.obj",
+                "density_kg_m3": 500.0,
+                "computed": {"mass_kg": 0.05},
+            }
+        )
+    (src / "manifest.json").write_text(json.dumps({"objects": objects}))
+    dst = tmp_path / "val_bt2"
+    assert sd.main([str(src), str(dst), "2", "--classes", "basic,typical"]) == 0
+    out = json.loads((dst / "manifest.json").read_text())
+    assert [o["density_kg_m3"] for o in out["objects"]] == [1000.0, 1000.0, 500.0]
+    assert [o["computed"]["mass_kg"] for o in out["objects"]] == [0.1, 0.1, 0.05]
+    assert out["density_scale"]["classes"] == ["basic", "typical"]
+    with pytest.raises(SystemExit, match="--classes heavy not in the folder"):
+        sd.main([str(src), str(tmp_path / "z"), "2", "--classes", "heavy"])
+    assert not (tmp_path / "z").exists()
