@@ -54,8 +54,13 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--objects", type=int, nargs="+", default=[12, 48, 96])
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--grasps", type=int, nargs="+", default=[100, 250],
-                        help="grasps per object: the dexnet3 preset's 100 and the paper's 250")
+    parser.add_argument(
+        "--grasps",
+        type=int,
+        nargs="+",
+        default=[100, 250],
+        help="grasps per object: the dexnet3 preset's 100 and the paper's 250",
+    )
     parser.add_argument("--out", default=str(Path(__file__).parent / "results" / "dataset.json"))
     args = parser.parse_args(argv)
 
@@ -68,9 +73,19 @@ def main(argv=None) -> int:
         for g, n in [(g, n) for g in args.grasps for n in args.objects]:
             out = Path(tmp) / f"out_{g}_{n}"
             proc = subprocess.run(
-                [sys.executable, "-c", CHILD, str(objects), str(out), str(args.workers), str(n),
-                 str(g)],
-                capture_output=True, text=True, check=True,
+                [
+                    sys.executable,
+                    "-c",
+                    CHILD,
+                    str(objects),
+                    str(out),
+                    str(args.workers),
+                    str(n),
+                    str(g),
+                ],
+                capture_output=True,
+                text=True,
+                check=True,
             )
             row = json.loads(proc.stdout.strip().splitlines()[-1])
             row["datapoints_per_s"] = row["datapoints"] / row["seconds"]
@@ -78,17 +93,24 @@ def main(argv=None) -> int:
             row["disk_mb"] = sum(f.stat().st_size for f in out.rglob("*") if f.is_file()) / 2**20
             rows.append(row)
 
-    print(f"{'grasps':>7} {'objects':>8} {'datapoints':>11} {'seconds':>8} {'dp/s':>8} "
-          f"{'dp/CPU-s':>9} {'driver MB':>10} {'worker MB':>10} {'disk MB':>8} {'positive':>9}")
+    print(
+        f"{'grasps':>7} {'objects':>8} {'datapoints':>11} {'seconds':>8} {'dp/s':>8} "
+        f"{'dp/CPU-s':>9} {'driver MB':>10} {'worker MB':>10} {'disk MB':>8} {'positive':>9}"
+    )
     for r in rows:
-        print(f"{r['grasps_per_object']:>7} {r['objects']:>8} {r['datapoints']:>11,} "
-              f"{r['seconds']:>8.1f} {r['datapoints_per_s']:>8,.0f} "
-              f"{r['datapoints_per_cpu_s']:>9,.0f} {r['driver_peak_mb']:>10.0f} "
-              f"{r['worker_peak_mb']:>10.0f} {r['disk_mb']:>8.1f} {r['positive_fraction']:>9.3f}")
+        print(
+            f"{r['grasps_per_object']:>7} {r['objects']:>8} {r['datapoints']:>11,} "
+            f"{r['seconds']:>8.1f} {r['datapoints_per_s']:>8,.0f} "
+            f"{r['datapoints_per_cpu_s']:>9,.0f} {r['driver_peak_mb']:>10.0f} "
+            f"{r['worker_peak_mb']:>10.0f} {r['disk_mb']:>8.1f} {r['positive_fraction']:>9.3f}"
+        )
     result = {
         "benchmark": "dataset",
-        "machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
-                    "load_average": os.getloadavg()},
+        "machine": {
+            "cpus": os.cpu_count(),
+            "python": platform.python_version(),
+            "load_average": os.getloadavg(),
+        },
         "workers": args.workers,
         "rows": rows,
     }

@@ -158,8 +158,10 @@ def _nearest_object(scene, points_world: np.ndarray) -> np.ndarray:
     import open3d as o3d
 
     query = o3d.core.Tensor(np.asarray(points_world, dtype=np.float32).reshape(-1, 3))
-    return scene.raycasting_scene.compute_closest_points(query)["geometry_ids"].numpy().astype(
-        np.int64
+    return (
+        scene.raycasting_scene.compute_closest_points(query)["geometry_ids"]
+        .numpy()
+        .astype(np.int64)
     )
 
 
@@ -253,8 +255,7 @@ class KnownModelPlanner(Planner):
         if isinstance(obs, Observation) and obs.object_models is not None:
             if obs.T_world_camera is None:
                 raise PlannerInputError(
-                    f"planner {self._label()!r} needs the heap's camera pose "
-                    "(depth.T_world_camera)"
+                    f"planner {self._label()!r} needs the heap's camera pose (depth.T_world_camera)"
                 )
             return obs
         return super()._check_observation(obs)

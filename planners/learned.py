@@ -799,9 +799,7 @@ class FCGQCNNPlanner(LearnedPlanner):
         _, _, h, w = d.features.shape
         oi = np.clip(np.rint((i - half) / d.cell), 0, h - 1).astype(np.int64)
         oj = np.clip(np.rint((j - half) / d.cell), 0, w - 1).astype(np.int64)
-        poses = pose_inputs_of(
-            at, fc.spec.pose_inputs, **context.compute_objects_at(camera.points)
-        )
+        poses = pose_inputs_of(at, fc.spec.pose_inputs, **context.compute_objects_at(camera.points))
         with torch.inference_mode():
             f = d.features[torch.from_numpy(k), :, torch.from_numpy(oi), torch.from_numpy(oj)]
             q = fc.head(f, torch.from_numpy(poses)).double().numpy()

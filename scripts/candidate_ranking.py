@@ -127,15 +127,25 @@ def summarise(scenes: list[dict]) -> dict:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("objects", help="folder of generated validation objects (seed != 0)")
-    parser.add_argument("--candidates", default="planarity_centroid",
-                        help="the planner whose candidates are ranked")
+    parser.add_argument(
+        "--candidates", default="planarity_centroid", help="the planner whose candidates are ranked"
+    )
     parser.add_argument("--scorers", default="gqcnn,planarity_centroid")
-    parser.add_argument("--param", action="append", default=[], metavar="NAME.KEY=VALUE",
-                        help="a planner parameter, e.g. gqcnn.weights=runs/x/model")
+    parser.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME.KEY=VALUE",
+        help="a planner parameter, e.g. gqcnn.weights=runs/x/model",
+    )
     parser.add_argument("--max-objects", type=int, default=36)
     parser.add_argument("--cap", type=int, default=40, help="candidates judged per scene")
-    parser.add_argument("--threshold", type=float, default=LABEL_THRESHOLD,
-                        help="label: seal and RWR > this (default: the datasets' 0.2)")
+    parser.add_argument(
+        "--threshold",
+        type=float,
+        default=LABEL_THRESHOLD,
+        help="label: seal and RWR > this (default: the datasets' 0.2)",
+    )
     parser.add_argument("--json", type=Path, default=None)
     argv = sys.argv[1:] if argv is None else list(argv)
     args = parser.parse_args(argv)
@@ -152,9 +162,7 @@ def main(argv=None) -> int:
     specs = specs[:: max(1, len(specs) // args.max_objects)][: args.max_objects]
     scenes = []
     for i, spec in enumerate(specs):
-        scene = measure_scene(
-            backend, spec.load(), i, source, scorers, args.cap, args.threshold
-        )
+        scene = measure_scene(backend, spec.load(), i, source, scorers, args.cap, args.threshold)
         scene["class"] = spec.object_class
         scenes.append(scene)
         print(f"{i + 1}/{len(specs)} {spec.name}: judge success "

@@ -92,7 +92,7 @@ def main(argv=None) -> int:
                 rows.append({"range": group, "value": label, "planner": p, "class": c,
                              "trials": n, "success": sum(r["success"] for r in group_records)
                              / max(n, 1), "reasons": reasons})  # fmt: skip
-        latest = {(r["planner"], r["class"]): r["success"] for r in rows[-3 * len(planner_names):]}
+        latest = {(r["planner"], r["class"]): r["success"] for r in rows[-3 * len(planner_names) :]}
         summary = "  ".join(f"{p}/{c[:3]} {v:.2f}" for (p, c), v in latest.items())
         print(f"{group:17s} {label:11s} {summary}", flush=True)
     if args.json:

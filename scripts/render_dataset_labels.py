@@ -47,8 +47,9 @@ def main() -> None:
         rng = np.random.default_rng(3)
         T_world_object = sample_object_pose(obj, rng, 0.1, pose_index=0)
         T_world_camera = sample_camera_poses(1, rng)[0]
-        image = render_depth(create_scene(obj, T_world_object), intrinsics, T_world_camera,
-                             compute_normals=False)
+        image = render_depth(
+            create_scene(obj, T_world_object), intrinsics, T_world_camera, compute_normals=False
+        )
         T_camera_object = invert_transform(T_world_camera) @ T_world_object
         keep, seen = compute_visible_grasps(grasps, T_camera_object, image, intrinsics, config)
         label = seal[keep] & (rwr[keep] > config.label_threshold)
@@ -58,8 +59,10 @@ def main() -> None:
         ax.set_ylim(v.max() + 40, v.min() - 40)
         ax.scatter(*seen.pixels[~label].T, c="r", s=8, label="negative")
         ax.scatter(*seen.pixels[label].T, c="lime", s=12, label="positive")
-        ax.set_title(f"{spec.name}: {len(keep)} of {len(grasps)} grasps seen, "
-                     f"{int(label.sum())} positive", fontsize=9)
+        ax.set_title(
+            f"{spec.name}: {len(keep)} of {len(grasps)} grasps seen, {int(label.sum())} positive",
+            fontsize=9,
+        )
         ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(args.out, dpi=80)

@@ -69,8 +69,12 @@ def main(argv=None) -> int:
     parser.add_argument("out", type=Path)
     parser.add_argument("--command", required=True, help="the command that made the run")
     parser.add_argument("--note", default=None, help="a remark stored beside the figures")
-    parser.add_argument("--trials", type=Path, default=None,
-                        help="the run's trials.jsonl: add failures by the judge's finer cause")
+    parser.add_argument(
+        "--trials",
+        type=Path,
+        default=None,
+        help="the run's trials.jsonl: add failures by the judge's finer cause",
+    )
     args = parser.parse_args(argv)
     results = json.loads(args.results.read_text())
     payload = {

@@ -281,9 +281,7 @@ MAX_DROP_ATTEMPTS = 3
 """An object that ends outside the bin is dropped again (a new draw) up to this many times."""
 
 
-def settle_heap(
-    objects, rng: np.random.Generator, config: BinConfig | None = None
-) -> np.ndarray:
+def settle_heap(objects, rng: np.random.Generator, config: BinConfig | None = None) -> np.ndarray:
     """Drop ``objects`` into the bin one after another in pybullet; return their resting poses.
 
     Each object is released ``drop_gap_m`` above the heap so far, from a random orientation

@@ -67,9 +67,7 @@ class DepthNoise(ConfigMixin):
             "gp_sigma_m": self.gp_sigma_m >= 0,
             "gp_rescale_factor": self.gp_rescale_factor >= 1,
         }
-        self.check_ranges(
-            checks, "gamma parameters > 0, gp_sigma_m >= 0, gp_rescale_factor >= 1"
-        )
+        self.check_ranges(checks, "gamma parameters > 0, gp_sigma_m >= 0, gp_rescale_factor >= 1")
         if self.gp_sigma_m > 0.1:
             raise ConfigError(
                 f"DepthNoise.gp_sigma_m={self.gp_sigma_m!r} m is implausibly large; it is in "

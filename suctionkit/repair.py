@@ -360,7 +360,9 @@ def repair_mesh(mesh, repair: str = DEFAULT_REPAIR, label: str = "mesh") -> Repa
             discarded = len(repairs) - len(cleaned_repairs)
             repairs = cleaned_repairs + [remeshed.description]
             log.info(
-                "%s: %s%s", label, remeshed.description,
+                "%s: %s%s",
+                label,
+                remeshed.description,
                 f" (instead of {discarded} auto steps that left it open)" if discarded else "",
             )
     if repair == "hull" and not state[0]:

@@ -183,9 +183,10 @@ def compute_segment_stats(points: np.ndarray, labels: np.ndarray):
     (n,) about them; an empty segment gets the zero centroid and radius 0."""
     n = int(labels.max())
     counts = np.maximum(np.bincount(labels, minlength=n + 1)[1:].astype(np.float64), 1.0)
-    centroids = np.stack(
-        [np.bincount(labels, points[:, k], minlength=n + 1)[1:] for k in range(3)], axis=1
-    ) / counts[:, None]
+    centroids = (
+        np.stack([np.bincount(labels, points[:, k], minlength=n + 1)[1:] for k in range(3)], axis=1)
+        / counts[:, None]
+    )
     d2 = np.sum((points - centroids[labels - 1]) ** 2, axis=1)
     radii = np.sqrt(np.bincount(labels, d2, minlength=n + 1)[1:] / counts)
     return centroids, radii

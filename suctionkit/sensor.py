@@ -62,7 +62,6 @@ def create_depth_noise(preset: str) -> DepthNoise:
     return DepthNoise(**DEPTH_NOISE_PRESETS[preset])
 
 
-
 def sample_depth_image(
     obj,
     T_world_object: np.ndarray,
@@ -99,9 +98,7 @@ def sample_depth_image(
     from suctionkit.scene import create_scene
 
     scene = create_scene(obj, np.asarray(T_world_object, dtype=np.float64))
-    return sample_scene_depth_image(
-        scene, intrinsics, noise, camera_rng, noise_rng, T_world_camera
-    )
+    return sample_scene_depth_image(scene, intrinsics, noise, camera_rng, noise_rng, T_world_camera)
 
 
 def sample_scene_depth_image(

@@ -205,7 +205,11 @@ def compute_thumbnails(
         mu_r, mv_r = mu.reshape(shape), mv.reshape(shape)
         if weight is None:
             cv2.remap(
-                clean, mu_r, mv_r, cv2.INTER_LINEAR, dst=flat[rows].reshape(shape),
+                clean,
+                mu_r,
+                mv_r,
+                cv2.INTER_LINEAR,
+                dst=flat[rows].reshape(shape),
                 borderMode=cv2.BORDER_REPLICATE,
             )
         else:

@@ -13,8 +13,14 @@ def test_failure_details_count_seal_reasons_and_drop_modes(tmp_path):
         {"outcome": {"success": True, "reason": "success"}},
         {"outcome": rim_miss},
         {"outcome": rim_miss},
-        {"outcome": {"success": False, "reason": "dropped_transport", "failure_mode": "peel",
-                     "seal_details": {"reason": "sealed"}}},  # fmt: skip
+        {
+            "outcome": {
+                "success": False,
+                "reason": "dropped_transport",
+                "failure_mode": "peel",
+                "seal_details": {"reason": "sealed"},
+            }
+        },  # fmt: skip
         {"outcome": {"success": False, "reason": "no_grasp"}},
     ]
     path = tmp_path / "trials.jsonl"
@@ -26,8 +32,9 @@ def test_failure_details_count_seal_reasons_and_drop_modes(tmp_path):
     )
     details = load_script("summarise_results").failure_details(path)
     assert details == {
-        "novel": {"p": {"typical": {"no_seal/rim_miss": 2, "dropped_transport/peel": 1,
-                                    "no_grasp": 1}}}  # fmt: skip
+        "novel": {
+            "p": {"typical": {"no_seal/rim_miss": 2, "dropped_transport/peel": 1, "no_grasp": 1}}
+        }  # fmt: skip
     }
 
 

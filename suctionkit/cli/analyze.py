@@ -78,9 +78,7 @@ def run(args: argparse.Namespace) -> int:
         f"{result['weights']} on {result['dataset']} ({args.split}, label threshold "
         f"{result['threshold']:g} from the {result['threshold_source']})"
     )
-    print(
-        f"{'group':24} {'count':>7} {'accuracy':>8} {'AP':>6} {'positive':>8} {'always-neg':>10}"
-    )
+    print(f"{'group':24} {'count':>7} {'accuracy':>8} {'AP':>6} {'positive':>8} {'always-neg':>10}")
     rows = [("all", result["overall"])] + [
         (f"class {name}", m) for name, m in result["per_class"].items()
     ]

@@ -78,8 +78,10 @@ class ContactModel:
                 "kilograms or 'object' (each object's own mass)"
             )
         floor = self.min_mass_kg
-        if isinstance(floor, bool) or not isinstance(floor, (int, float)) or not (
-            0 <= float(floor) < float("inf")
+        if (
+            isinstance(floor, bool)
+            or not isinstance(floor, (int, float))
+            or not (0 <= float(floor) < float("inf"))
         ):
             raise ConfigError(
                 f"ContactModel.min_mass_kg={floor!r} must be a finite number of kilograms >= 0"

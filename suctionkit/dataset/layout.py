@@ -388,9 +388,7 @@ class TensorDataset:
             def __iter__(self):
                 epoch_seed = None if seed is None else [seed, self.epoch]
                 self.epoch += 1
-                for batch in dataset.iter_batches(
-                    indices, fields, batch_size, shuffle, epoch_seed
-                ):
+                for batch in dataset.iter_batches(indices, fields, batch_size, shuffle, epoch_seed):
                     yield {k: torch.from_numpy(np.ascontiguousarray(v)) for k, v in batch.items()}
 
         return _Batches()

@@ -287,8 +287,13 @@ def save_analysis(result: dict, out_dir) -> list[Path]:
             prec, rec, _ = precision_recall_curve(y[rows], p[rows])
             ax.plot(rec, prec, "--", label=f"{name} (AP {m['ap']:.3f})")
     ax.axhline(overall["positive_rate"], color="grey", lw=0.8, label="chance (positive rate)")
-    ax.set(xlabel="recall", ylabel="precision", xlim=(0, 1), ylim=(0, 1.02),
-           title=f"precision-recall, {result['split']}")
+    ax.set(
+        xlabel="recall",
+        ylabel="precision",
+        xlim=(0, 1),
+        ylim=(0, 1.02),
+        title=f"precision-recall, {result['split']}",
+    )
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
@@ -301,8 +306,13 @@ def save_analysis(result: dict, out_dir) -> list[Path]:
     xs = [m for m in cal["mean_probability"] if m is not None]
     ys = [r for r in cal["positive_rate"] if r is not None]
     ax.plot(xs, ys, "o-", label=f"GQ-CNN (ECE {cal['ece']:.3f})")
-    ax.set(xlabel="predicted probability of success", ylabel="observed success rate",
-           xlim=(0, 1), ylim=(0, 1), title=f"calibration, {result['split']}")
+    ax.set(
+        xlabel="predicted probability of success",
+        ylabel="observed success rate",
+        xlim=(0, 1),
+        ylim=(0, 1),
+        title=f"calibration, {result['split']}",
+    )
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()

@@ -433,9 +433,7 @@ def draw_curved_tube(rng):
     step = length * (s[1] - s[0])
     xy = np.cumsum(np.column_stack([np.cos(angle), np.sin(angle)]) * step, axis=0)
     z = rng.uniform(-0.15, 0.15) * length * np.sin(np.pi * s)  # a gentle lift out of plane
-    params = dict(
-        radius_m=mm(radius), centerline_m=mm(np.column_stack([xy, z])), ring_sections=16
-    )
+    params = dict(radius_m=mm(radius), centerline_m=mm(np.column_stack([xy, z])), ring_sections=16)
     return params, float(rng.choice([PRINTED, ALUMINIUM]))
 
 
