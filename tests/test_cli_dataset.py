@@ -107,6 +107,23 @@ def test_generate_with_image_grasps(tmp_path, capsys):
     assert np.bincount(open_dataset(out).load_field("image_labels")).max() <= 30
 
 
+def test_generate_with_a_seal_contact_model(tmp_path, capsys):
+    """``--seal-contact-model FILE``: recorded in the dataset's config; a missing file is named."""
+    write_tiny_objects(tmp_path / "objects")
+    model = tmp_path / "tall_cup.json"
+    model.write_text(json.dumps({"cup": {"height_m": 0.03, "max_stretch": 0.1}}))
+    args = ["dataset", "generate", "--objects", str(tmp_path / "objects"), "--grasp-source",
+            "image", "--grasps-per-image", "20", "--stable-poses", "1", "--images-per-pose", "1",
+            "--workers", "1", "--no-progress"]  # fmt: skip
+    assert main(args + ["--out", str(tmp_path / "out"), "--seal-contact-model", str(model)]) == 0
+    config = json.loads((tmp_path / "out" / "config.json").read_text())["generation"]["config"]
+    assert config["seal_contact_model"]["cup"]["height_m"] == 0.03
+    assert config["seal_contact_model"]["cup"]["max_stretch"] == 0.1
+    missing = tmp_path / "nope.json"
+    assert main(args + ["--out", str(tmp_path / "o2"), "--seal-contact-model", str(missing)]) == 2
+    assert "nope.json" in capsys.readouterr().err and not (tmp_path / "o2").exists()
+
+
 def test_heap_options_are_checked_and_name_the_input(tmp_path, capsys):
     import pytest
 

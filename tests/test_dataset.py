@@ -342,6 +342,33 @@ def test_image_grasp_source_end_to_end_is_deterministic(tmp_path):
     assert 0 < positive.sum() < len(positive)
 
 
+def test_a_seal_contact_model_only_narrows_the_seal_and_changes_nothing_else(tmp_path):
+    """``seal_contact_model``: the stored seal is both cups' seal. It draws nothing from the
+    label stream, so every other field, and the wrench resistance, equal the one-seal dataset's;
+    a taller, stiffer cup seals fewer of the same grasps."""
+    from suctionkit.contact.model import ContactModel
+
+    specs = write_tiny_objects(tmp_path / "objects")
+    config = TINY.replace(grasp_source="image", grasps_per_image=40, noise="carmine")
+    strict = ContactModel().to_dict()
+    strict["cup"].update(height_m=0.03, max_stretch=0.05)
+    generate_dataset(specs, tmp_path / "one", config)
+    generate_dataset(specs, tmp_path / "both", config.replace(seal_contact_model=strict))
+    one, both = open_dataset(tmp_path / "one"), open_dataset(tmp_path / "both")
+    assert one.num_datapoints == both.num_datapoints > 50
+    for field in FIELDS:
+        if field != "seal":
+            np.testing.assert_array_equal(both.load_field(field), one.load_field(field), field)
+    seal_one, seal_both = one.load_field("seal") > 0, both.load_field("seal") > 0
+    assert not np.any(seal_both & ~seal_one), "the second cup never adds a seal"
+    assert 0 < seal_both.sum() < seal_one.sum()
+    record = both.config["generation"]["config"]
+    assert record["seal_contact_model"]["cup"]["height_m"] == 0.03
+    assert "seal_contact_model" not in one.config["generation"]["config"]
+    with pytest.raises(ConfigError, match=r"SuctionCup has no field\(s\) \['height'\]"):
+        DatasetConfig(seal_contact_model={"cup": {"height": 0.03}})
+
+
 def test_bad_configuration_and_objects(tmp_path):
     with pytest.raises(ConfigError, match="grasps_per_object"):
         DatasetConfig(grasps_per_object=0)

@@ -141,6 +141,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "calibrate` (its best parameters) or a plain contact-model JSON "
         "(docs/calibration.md)",
     )
+    gen.add_argument(
+        "--seal-contact-model",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="a second contact model (same formats as --contact-model) whose cup must seal "
+        "too: the stored seal is both models' seal; nothing else changes",
+    )
     gen.add_argument("--workers", type=positive_int, default=os.cpu_count() or 1, metavar="W")
     gen.add_argument("--backend", choices=("local", "ray"), default="local")
     gen.add_argument(
@@ -272,6 +280,10 @@ def _generate(args) -> int:
         from suctionkit.contact.model import load_contact_model
 
         changes["contact_model"] = load_contact_model(args.contact_model).to_dict()
+    if args.seal_contact_model is not None:
+        from suctionkit.contact.model import load_contact_model
+
+        changes["seal_contact_model"] = load_contact_model(args.seal_contact_model).to_dict()
     config = config.replace(**{k: v for k, v in changes.items() if v is not None})
     total = config.heaps if config.scene == "heap" else len(specs) * config.stable_poses
     bar = tqdm(total=total, unit="task", disable=args.no_progress, file=sys.stderr, desc="dataset")

@@ -206,6 +206,12 @@ class DatasetConfig(ConfigMixin):
         CLI's ``--contact-model FILE``): its cup, perturbations, target mass (``"object"`` is
         each object's own) and J label the grasps. It cannot be combined with a non-default
         ``num_robust_samples`` or ``target_mass_kg``. None: the contact model's defaults.
+    seal_contact_model : dict, optional
+        A second contact model (the CLI's ``--seal-contact-model FILE``) whose cup must seal as
+        well: the stored ``seal`` is then the labelling model's nominal seal *and* this model's
+        cup's (:func:`compute_label_seal`). Only its cup is read. It draws nothing from the
+        label stream, so every other field is the dataset it would be without it. None: the
+        labelling model's seal alone.
     seed : int
     """
 
@@ -230,6 +236,7 @@ class DatasetConfig(ConfigMixin):
     datapoints_per_file: int = DEFAULT_DATAPOINTS_PER_FILE
     seed: int = 0
     contact_model: dict | None = None
+    seal_contact_model: dict | None = None
     scene: str = "single"
     heaps: int = 100
     objects_per_heap: int = 6
@@ -320,6 +327,11 @@ class DatasetConfig(ConfigMixin):
                     "contact model or these fields"
                 )
             object.__setattr__(self, "contact_model", model.to_dict())
+        if self.seal_contact_model is not None:
+            from suctionkit.contact.model import ContactModel
+
+            model = ContactModel.from_dict(self.seal_contact_model)  # raises on unknown keys
+            object.__setattr__(self, "seal_contact_model", model.to_dict())
         object.__setattr__(self, "camera_radius_m", tuple(float(x) for x in self.camera_radius_m))
         object.__setattr__(self, "camera_polar_rad", tuple(float(x) for x in self.camera_polar_rad))
 
@@ -330,6 +342,8 @@ class DatasetConfig(ConfigMixin):
         if self.scene == "single":  # a single-object run's record (and resume) as before heaps
             for name in HEAP_FIELDS:
                 data.pop(name)
+        if self.seal_contact_model is None:  # the record (and resume) of a one-seal run as before
+            data.pop("seal_contact_model")
         return data
 
 
@@ -417,6 +431,30 @@ def compute_robust_arguments(obj, config: DatasetConfig) -> dict:
     }
 
 
+def compute_label_seal(obj, grasps_object, result, config: DatasetConfig) -> np.ndarray:
+    """The stored ``seal`` of grasps labelled by ``compute_robustness``: its nominal seal of
+    valid grasps, and with ``config.seal_contact_model`` also that model's cup's seal of the
+    same object-frame grasps (roll 0, deterministic: no draw from any stream).
+
+    >>> from suctionkit.mesh import create_box
+    >>> from suctionkit.grasp import SuctionGrasps
+    >>> from suctionkit.contact.robust import compute_robustness
+    >>> box = create_box((0.1, 0.1, 0.05))
+    >>> g = SuctionGrasps.from_arrays([[0, 0, 0.025], [0.049, 0, 0.025]], [[0, 0, -1]] * 2)
+    >>> r = compute_robustness(box, g, num_samples=4, mass_kg=0.1)
+    >>> compute_label_seal(box, g, r, DatasetConfig()).tolist()
+    [True, False]
+    """
+    sealed = result.nominal_sealed & result.valid
+    if config.seal_contact_model is None:
+        return sealed
+    from suctionkit.contact.model import ContactModel
+    from suctionkit.contact.seal import compute_seal
+
+    cup = ContactModel.from_dict(config.seal_contact_model).cup
+    return sealed & compute_seal(obj, grasps_object, cup).sealed
+
+
 def compute_object_grasps(obj, config: DatasetConfig):
     """The object's surface grasps (the same for every pose), from its own seed stream."""
     from suctionkit.contact.sampling import sample_surface_grasps
@@ -437,7 +475,7 @@ def compute_pose_labels(obj, grasps, pose_index: int, config: DatasetConfig):
         T_world_object=obj.stable_poses[pose_index],
         **compute_robust_arguments(obj, config),
     )
-    return result.quality.astype(np.float32), result.nominal_sealed & result.valid
+    return result.quality.astype(np.float32), compute_label_seal(obj, grasps, result, config)
 
 
 def compute_visible_grasps(grasps_object, T_camera_object, depth, intrinsics, config):
@@ -564,7 +602,8 @@ def compute_image_grasps(obj, image, T_world_object, T_camera_object, config: Da
         T_world_object=T_world_object,
         **compute_robust_arguments(obj, config),
     )
-    return seen, result.quality.astype(np.float32), result.nominal_sealed & result.valid
+    sealed = compute_label_seal(obj, grasps_object, result, config)
+    return seen, result.quality.astype(np.float32), sealed
 
 
 def compute_image_fields(

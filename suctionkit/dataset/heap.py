@@ -283,7 +283,7 @@ def compute_heap_labels(scene, grasps_world, config, rng, camera_origin=None, to
     """
     from suctionkit.contact.robust import compute_robustness
     from suctionkit.cup import SuctionCup
-    from suctionkit.dataset.generate import compute_robust_arguments
+    from suctionkit.dataset.generate import compute_label_seal, compute_robust_arguments
     from suctionkit.geometry import (
         compute_frames,
         invert_transform,
@@ -359,7 +359,7 @@ def compute_heap_labels(scene, grasps_world, config, rng, camera_origin=None, to
             **compute_robust_arguments(obj, config),
         )  # fmt: skip
         rwr[on] = result.quality
-        sealed[on] = result.nominal_sealed & result.valid
+        sealed[on] = compute_label_seal(obj, grasps, result, config)
     ok = (touched >= 0) & ~straddle & ~collision
     return HeapLabels(
         object_index, touched, np.where(ok, rwr, 0.0).astype(np.float32), sealed & ok,
