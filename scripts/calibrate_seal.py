@@ -168,7 +168,9 @@ def main(argv=None) -> int:
     args.json.write_text(json.dumps(record, indent=1) + "\n")
     if args.contact_model:
         model = {
-            "note": f"the seal cup chosen by {args.json} ({record['command']})",
+            "command": record["command"],
+            "note": f"the seal cup chosen by {args.json}: the best Matthews correlation with the "
+            "judge's seal; read by --seal-contact-model (or --contact-model) as a calibration",
             "best": {"contact_model": {"cup": record["best"]["cup"]}},
         }
         args.contact_model.write_text(json.dumps(model, indent=1) + "\n")
