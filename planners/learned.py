@@ -378,22 +378,32 @@ class GQCNNPlanner(LearnedPlanner):
     """Learned: the paper's GQ-CNN policy, the cross-entropy method (paper VI), on the
     project's best shipped network.
 
-    ``weights=None`` is the mean of two shipped networks, ``gqcnn-dn3-cr48`` and
-    ``gqcnn-dn3-cr48-seed1`` (the same training command with seeds 0 and 1), and the final
-    candidates are scored over their pixel and its 8 neighbours 2 px away (``neighbour_px``):
-    the pair was chosen in round 7 by rule 9 of ``docs/results/validation_round7.json``, written
+    ``weights=None`` is the mean of two shipped networks, ``gqcnn-dn3-cr48-sealcal`` and
+    ``gqcnn-dn3-cr48-sealcal-seed1`` (the same training command with seeds 0 and 1, weight
+    averaging ``--ema-decay 0.9998``), and the final candidates are scored over their pixel and
+    its 8 neighbours 2 px away (``neighbour_px``). Their labels are the shipped default contact
+    model's (each object's own mass) where the cup that best agrees with the judge's seal test
+    also seals (``--seal-contact-model docs/results/seal_cup_round13.json``, fitted by
+    ``scripts/calibrate_seal.py`` on executed grasps of validation objects). The pair was chosen
+    in round 13 by rule 22 (``docs/results/validation_round13_rule22.md``, written before its
+    seal fit's output, dataset, networks and runs; ``docs/results/validation_round13.json``):
+    on six fresh held-out validation sets at test-like masses, mean Basic + Typical success
+    68.89 against 65.89 % for the pair below (at least 1 point needed, AP within 2 on every
+    class), and 81.50 against 80.50 % on four of them at their generated masses, never on the
+    test set. The pair it replaced, ``gqcnn-dn3-cr48`` and ``gqcnn-dn3-cr48-seed1``, had been
+    chosen in round 7 by rule 9 of ``docs/results/validation_round7.json``, written
     before its runs (mean Basic + Typical success over six validation sets, two of them fresh,
     81.56 against 79.56 % for ``gqcnn-dn3-cr48`` alone, at least 1 point needed, AP within 2 on
     every class), never on the test set; round 9's rule 11 (``docs/results/validation_round9.json``,
     eight validation sets) kept it against a third member and ``neighbour_px`` 3 (-0.75 and
-    -0.67 points). Each network has architecture ``gqcnn-cpu-of-cr48``
+    -0.67 points). Every network of both pairs has architecture ``gqcnn-cpu-of-cr48``
     (the paper's image and pose streams, the image a 32 px thumbnail of a 48 px crop instead of
     the paper's 96 px, so the cup's disc is twice as many pixels wide, plus two pose inputs: the
     grasp's distance to the centroid of the object's visible points and those points' RMS
     radius, how large the object looks, which the smaller window no longer shows), trained on
-    the ``dexnet3-image`` preset (image-drawn grasps) cut at 48 px (``--crop-px 48``) and
-    labelled by the second calibration's contact model, with the robustness target
-    (``suctionkit train --target robustness``). ``gqcnn-dn3-cr48`` alone had replaced
+    the ``dexnet3-image`` preset (image-drawn grasps) cut at 48 px (``--crop-px 48``), with the
+    robustness target (``suctionkit train --target robustness``); the older pair's labels are
+    the second calibration's contact model's (a fixed 1 kg). ``gqcnn-dn3-cr48`` alone had replaced
     ``gqcnn-dn3-centroid-lateral`` (the same on 96 px crops with the centroid input only) in
     round 6 by a rule set before its training: higher mean Basic and Typical success over four
     validation sets of the training families (seeds 2-5, 6 trials each; 79.9 against 79.6 %,
@@ -408,7 +418,8 @@ class GQCNNPlanner(LearnedPlanner):
     weights : path, optional
         Checkpoint (``NAME.safetensors`` with ``NAME.json``) or a shipped model's name, or an
         ensemble of them (a list, or names joined by ``+``: the mean of their predictions);
-        None: the mean of the shipped ``gqcnn-dn3-cr48`` and ``gqcnn-dn3-cr48-seed1``.
+        None: the mean of the shipped ``gqcnn-dn3-cr48-sealcal`` and
+        ``gqcnn-dn3-cr48-sealcal-seed1``.
     num_seed_samples : int
         Seed grasps (authors: 250).
     num_gmm_samples : int
@@ -485,7 +496,7 @@ class GQCNNPlanner(LearnedPlanner):
         self.num_threads = num_threads
         self.neighbour_px = neighbour_px
 
-    default_weights = "gqcnn-dn3-cr48+gqcnn-dn3-cr48-seed1"
+    default_weights = "gqcnn-dn3-cr48-sealcal+gqcnn-dn3-cr48-sealcal-seed1"
 
     def _score(self, obs, context: LearnedContext, grasps):
         camera = obs.to_frame(grasps, "camera")

@@ -487,12 +487,16 @@ def test_cli_train_records_the_command_and_exports(tiny_dataset, tmp_path, capsy
     out, export = tmp_path / "run", tmp_path / "shipped" / "m"
     argv = ["train", "--dataset", str(tiny_dataset), "--out", str(out), "--epochs", "1"]
     argv += ["--threads", "1", "--seed", "2", "--no-progress", "--export", str(export)]
+    argv += ["--ema-decay", "0.5"]
     assert main(argv) == 0
     printed = capsys.readouterr().out
     assert "image_wise: val accuracy" in printed and "object_wise" in printed
     _, card = load_model(export)
     assert card["training"]["command"].startswith("suctionkit train --dataset")
     assert "--seed 2" in card["training"]["command"] and card["training"]["seed"] == 2
+    # Every option that changes the weights is in the recorded command (it reproduces them).
+    assert "--ema-decay 0.5" in card["training"]["command"]
+    assert card["training"]["config"]["ema_decay"] == 0.5
     assert main(["train", "--dataset", str(tmp_path / "nope"), "--out", str(out)]) == 2
     assert "is not a folder" in capsys.readouterr().err
 

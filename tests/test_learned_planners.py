@@ -315,6 +315,8 @@ def test_shipped_models_load_and_their_cards_are_consistent(name):
             "gqcnn-dn3-centroid-physical": "dexnet3-image",
             "gqcnn-dn3-cr48": "dexnet3-image",
             "gqcnn-dn3-cr48-seed1": "dexnet3-image",
+            "gqcnn-dn3-cr48-sealcal": "dexnet3-image",
+            "gqcnn-dn3-cr48-sealcal-seed1": "dexnet3-image",
             "gqcnn-heap": "dexnet4-heap",
         }[name]
     )
@@ -334,6 +336,8 @@ def test_shipped_models_load_and_their_cards_are_consistent(name):
         "gqcnn-dn3-centroid-physical",
         "gqcnn-dn3-cr48",
         "gqcnn-dn3-cr48-seed1",
+        "gqcnn-dn3-cr48-sealcal",
+        "gqcnn-dn3-cr48-sealcal-seed1",
     )
     target = "robustness" if name in soft else "binary"
     assert card["label"].get("target", "binary") == target

@@ -188,6 +188,7 @@ def _command_line(args: argparse.Namespace) -> str:
         "max_val",
         "noise",
         "init_weights",
+        "ema_decay",
         "export",
     ):
         value = getattr(args, name, None)

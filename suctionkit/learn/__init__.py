@@ -58,6 +58,8 @@ SHIPPED_MODELS = (
     "gqcnn-dn3-centroid-physical",
     "gqcnn-dn3-cr48",
     "gqcnn-dn3-cr48-seed1",
+    "gqcnn-dn3-cr48-sealcal",
+    "gqcnn-dn3-cr48-sealcal-seed1",
     "gqcnn-heap",
 )
 """``gqcnn-dn3``: trained on the ``dexnet3`` preset (training objects); ``gqcnn-adv``: on
@@ -70,8 +72,11 @@ calibration (docs/calibration.md); ``gqcnn-dn3-centroid-physical``: the same on 
 shipped contact model (the two-start calibration); ``gqcnn-dn3-cr48`` (``gqcnn``'s): architecture
 ``gqcnn-cpu-of-cr48`` (32 px thumbnails of 48 px crops, the centroid distance and the visible
 radius as pose inputs) on lateral's labels, the preset cut at 48 px; ``gqcnn-dn3-cr48-seed1``:
-the same training command with ``--seed 1`` (``gqcnn``'s default is the mean of the two);
-``gqcnn-heap``:
+the same training command with ``--seed 1`` (``gqcnn``'s default until round 13 was the mean of
+the two); ``gqcnn-dn3-cr48-sealcal`` and ``gqcnn-dn3-cr48-sealcal-seed1`` (``gqcnn``'s default,
+their mean): the same architecture with weight averaging, on the shipped contact model's labels
+(each object's own mass) where the seal-fitted cup (``docs/results/seal_cup_round13.json``) seals
+too; ``gqcnn-heap``:
 ``gqcnn-dn3`` fine-tuned on ``dexnet4-heap``."""
 
 
