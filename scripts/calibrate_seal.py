@@ -49,7 +49,7 @@ def read_rows(paths) -> tuple[list[dict], dict]:
     cache: dict = {}
     rows = []
     for path in paths:
-        for i, line in enumerate(Path(path).read_text().splitlines()):
+        for line in Path(path).read_text().splitlines():
             if not line.strip():
                 continue
             rec = json.loads(line)
@@ -68,7 +68,6 @@ def read_rows(paths) -> tuple[list[dict], dict]:
                     "point": point,
                     "approach": approach,
                     "judge_sealed": rec["reason"] != "no_seal",
-                    "source": f"{path}:{i + 1}",
                 }
             )
     if not rows:
