@@ -183,10 +183,11 @@ class LearnedContext:
 
     def compute_objects_at(self, points_camera: np.ndarray) -> dict:
         """The object statistics pose inputs may read, under each point:
-        ``{"centroid": ..., "radius": ...}`` (see :func:`pose_inputs_of`)."""
+        ``{"centroid": ..., "radius": ..., "cloud": ...}`` (see :func:`pose_inputs_of`)."""
         return {
             "centroid": self.compute_centroids_at(points_camera),
             "radius": self.compute_radii_at(points_camera),
+            "cloud": self.cloud,
         }
 
     @property
@@ -224,12 +225,15 @@ def grasps_at_pixels(obs: Observation, ctx: LearnedContext, rows, cols) -> Sucti
 
 
 def pose_inputs_of(
-    grasps: SuctionGrasps, pose_inputs=None, centroid=None, radius=None
+    grasps: SuctionGrasps, pose_inputs=None, centroid=None, radius=None, cloud=None
 ) -> np.ndarray:
     """The pose stream's inputs (N, K) float32 of camera-frame grasps (rounded, see
     :data:`POSE_DECIMALS`): gripper depth and approach angle, then, when the architecture asks
-    for them, ``centroid_distance_m`` to the visible centroid ``centroid`` ((3,) or (N, 3)) and
-    ``visible_radius_m``, the object's visible radius ``radius`` (scalar or (N,))."""
+    for them, ``centroid_distance_m`` to the visible centroid ``centroid`` ((3,) or (N, 3)),
+    ``visible_radius_m``, the object's visible radius ``radius`` (scalar or (N,)), and
+    ``footprint_rms_m``, the cup footprint's planarity on ``cloud``
+    (:class:`planners.pointcloud.ObjectCloud`, camera frame;
+    :func:`suctionkit.planarity.compute_footprint_input`)."""
     from suctionkit.thumbnail import compute_pose_features
 
     columns = [compute_pose_features(grasps).astype(np.float64)]
@@ -243,6 +247,15 @@ def pose_inputs_of(
             if radius is None:
                 raise ValueError(f"the {name} pose input needs the object's visible radius")
             columns.append(np.broadcast_to(np.asarray(radius, np.float64), (n,))[:, None])
+        elif name == "footprint_rms_m":
+            if cloud is None:
+                raise ValueError(f"the {name} pose input needs the object's point cloud")
+            from suctionkit.planarity import compute_footprint_input
+
+            rms = compute_footprint_input(
+                cloud.points, grasps.points, grasps.approaches, tree=cloud.tree
+            )
+            columns.append(rms[:, None])
         else:
             raise ValueError(f"unknown GQ-CNN pose input {name!r}")
     return np.round(np.concatenate(columns, axis=1), POSE_DECIMALS).astype(np.float32)
@@ -256,6 +269,7 @@ def network_inputs(
     pose_inputs=None,
     centroid=None,
     radius=None,
+    cloud=None,
 ):
     """Thumbnails (N, out, out) and pose inputs (N, K) of camera-frame grasps, from their
     projected pixels (rounded, see :data:`PIXEL_DECIMALS`); see :func:`pose_inputs_of`."""
@@ -264,7 +278,7 @@ def network_inputs(
     pixels = np.round(obs.intrinsics.project(grasps.points), PIXEL_DECIMALS)
     at = SuctionGrasps(grasps.points, grasps.approaches, "camera", pixels=pixels)
     thumbs = compute_thumbnails(obs.depth, at, crop_px=crop_px, out_px=out_px)
-    return thumbs, pose_inputs_of(at, pose_inputs, centroid, radius)
+    return thumbs, pose_inputs_of(at, pose_inputs, centroid, radius, cloud)
 
 
 def standardize_features(features: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -149,6 +149,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="a second contact model (same formats as --contact-model) whose cup must seal "
         "too: the stored seal is both models' seal; nothing else changes",
     )
+    gen.add_argument(
+        "--footprint-input",
+        action="store_true",
+        help="also store footprint_rms_m, the cup footprint's planarity under the evaluation "
+        "sensor's noise (the gqcnn-cpu-of-cr48-fp pose input); nothing else changes",
+    )
     gen.add_argument("--workers", type=positive_int, default=os.cpu_count() or 1, metavar="W")
     gen.add_argument("--backend", choices=("local", "ray"), default="local")
     gen.add_argument(
@@ -284,6 +290,8 @@ def _generate(args) -> int:
         from suctionkit.contact.model import load_contact_model
 
         changes["seal_contact_model"] = load_contact_model(args.seal_contact_model).to_dict()
+    if args.footprint_input:
+        changes["footprint_input"] = True
     config = config.replace(**{k: v for k, v in changes.items() if v is not None})
     total = config.heaps if config.scene == "heap" else len(specs) * config.stable_poses
     bar = tqdm(total=total, unit="task", disable=args.no_progress, file=sys.stderr, desc="dataset")

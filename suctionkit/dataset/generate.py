@@ -90,6 +90,7 @@ FIELD_DTYPES = {
     "grasp_labels": np.int32,
     "centroid_distance_m": np.float32,
     "visible_radius_m": np.float32,
+    "footprint_rms_m": np.float32,
 }
 LABEL_THRESHOLD = 0.2
 """Default binary label stored in a dataset: seal and robust wrench resistance > 0.2.
@@ -107,6 +108,11 @@ objects, never on test objects.
 STREAM_GRASPS = 1
 STREAM_LABELS = 2
 STREAM_IMAGES = 3
+STREAM_FOOTPRINT = 4
+OPTIONAL_FIELDS = ("footprint_rms_m",)
+"""Fields a config asks for (``DatasetConfig.footprint_input``), stored after :data:`FIELDS`:
+``footprint_rms_m``, the GQ-CNN pose input of that name
+(:func:`suctionkit.planarity.compute_footprint_input`)."""
 NOISE_MODELS = ("none", "paper", "carmine", "gp")
 """``DatasetConfig.noise`` values: none, the paper's training noise, or a sensor preset."""
 GRASP_SOURCES = ("mesh", "image")
@@ -212,6 +218,14 @@ class DatasetConfig(ConfigMixin):
         cup's (:func:`compute_label_seal`). Only its cup is read. It draws nothing from the
         label stream, so every other field is the dataset it would be without it. None: the
         labelling model's seal alone.
+    footprint_input : bool
+        Also store ``footprint_rms_m``, the cup footprint's planarity (RMS from the approach
+        plane, capped at 5 mm; :func:`suctionkit.planarity.compute_footprint_input`) of each
+        grasp, read off the image the thumbnail is cut from. An image without noise (``noise``
+        ``"none"``, the presets') is read with one draw of the evaluation sensor's noise
+        (:data:`suctionkit.sensor.DEFAULT_DEPTH_NOISE_PRESET`) from a stream of its own, as the
+        planners see it, so every other field is the dataset it would be without it. False:
+        not stored (and not in the config record, as before it existed).
     seed : int
     """
 
@@ -237,6 +251,7 @@ class DatasetConfig(ConfigMixin):
     seed: int = 0
     contact_model: dict | None = None
     seal_contact_model: dict | None = None
+    footprint_input: bool = False
     scene: str = "single"
     heaps: int = 100
     objects_per_heap: int = 6
@@ -344,6 +359,8 @@ class DatasetConfig(ConfigMixin):
                 data.pop(name)
         if self.seal_contact_model is None:  # the record (and resume) of a one-seal run as before
             data.pop("seal_contact_model")
+        if not self.footprint_input:  # likewise for a run without the footprint field
+            data.pop("footprint_input")
         return data
 
 
@@ -402,9 +419,37 @@ def plan_tasks(names: Sequence[str], stable_poses: int) -> list[Task]:
 # --------------------------------------------------------------------------------------------
 
 
+def dataset_fields(config: DatasetConfig) -> tuple[str, ...]:
+    """The fields a dataset of ``config`` stores: :data:`FIELDS`, then the optional ones it asks
+    for (:data:`OPTIONAL_FIELDS`)."""
+    return FIELDS + (("footprint_rms_m",) if config.footprint_input else ())
+
+
+def compute_footprint_field(image, mask, grasps_camera, config: DatasetConfig, rng):
+    """``footprint_rms_m`` (N,) of camera-frame grasps in one image (``None`` unless
+    ``config.footprint_input``): the footprint planarity of the points of ``mask`` (H, W) bool,
+    read off ``image`` as it is when it carries noise, else off a copy with one draw of the
+    evaluation sensor's noise from ``rng`` (drawn only here)."""
+    if not config.footprint_input:
+        return None
+    from suctionkit.planarity import compute_footprint_input
+
+    depth = image.depth_m
+    if config.noise == "none":
+        from suctionkit.noise import apply_depth_noise
+        from suctionkit.sensor import DEFAULT_DEPTH_NOISE_PRESET, create_depth_noise
+
+        depth = apply_depth_noise(depth, rng, create_depth_noise(DEFAULT_DEPTH_NOISE_PRESET))
+    keep = mask & np.isfinite(depth) & (depth > 0)
+    rows, cols = np.nonzero(keep)
+    pixels = np.stack([cols, rows], axis=1).astype(np.float64)
+    cloud = image.intrinsics.deproject(pixels, depth[rows, cols])
+    return compute_footprint_input(cloud, grasps_camera.points, grasps_camera.approaches)
+
+
 def _empty_arrays(config: DatasetConfig) -> dict[str, np.ndarray]:
     out = {}
-    for name in FIELDS:
+    for name in dataset_fields(config):
         shape = {
             "depth_ims_tf_table": (0, config.out_px, config.out_px, 1),
             "hand_poses": (0, 7),
@@ -607,7 +652,7 @@ def compute_image_grasps(obj, image, T_world_object, T_camera_object, config: Da
 
 
 def compute_image_fields(
-    image, seen, centroids, radii, config: DatasetConfig
+    image, seen, centroids, radii, config: DatasetConfig, footprint=None
 ) -> dict[str, np.ndarray]:
     """The image-side fields of one image's datapoints: thumbnails, pose rows, the distance to
     the visible centroid and the visible radius.
@@ -622,6 +667,8 @@ def compute_image_fields(
     radii : float or (M,) float64
         The visible radius (one object), or each grasp's object's (a heap).
     config : DatasetConfig
+    footprint : (M,) float64, optional
+        ``footprint_rms_m`` (:func:`compute_footprint_field`), stored when given.
     """
     from suctionkit.thumbnail import compute_image_axes, compute_thumbnails
 
@@ -643,12 +690,15 @@ def compute_image_fields(
         ],
         axis=1,
     )
-    return {
+    fields = {
         "depth_ims_tf_table": thumbs[..., None],
         "hand_poses": poses.astype(np.float32),
         "centroid_distance_m": np.linalg.norm(seen.points - centroids, axis=1),
         "visible_radius_m": np.broadcast_to(np.asarray(radii, np.float64), (len(seen),)).copy(),
     }
+    if footprint is not None:
+        fields["footprint_rms_m"] = np.asarray(footprint, np.float64)
+    return fields
 
 
 @lru_cache(maxsize=1)
@@ -692,6 +742,8 @@ def compute_task(obj, task: Task, config: DatasetConfig) -> tuple[dict[str, np.n
         num_grasps, num_sealed, rwr_sealed = 0, 0, []
     rng = task_rng(config.seed, obj.name, STREAM_IMAGES, task.pose_index)
     noise = _noise_model(config)
+    footprint_rng = task_rng(config.seed, obj.name, STREAM_FOOTPRINT, task.pose_index)
+    fields = dataset_fields(config)
     parts: list[dict[str, np.ndarray]] = []
     for k in range(config.images_per_pose):
         T_world_object = sample_object_pose(obj, rng, config.planar_range_m, task.pose_index)
@@ -719,9 +771,13 @@ def compute_task(obj, task: Task, config: DatasetConfig) -> tuple[dict[str, np.n
         if len(keep) == 0:
             continue
         n = len(keep)
+        mask = image.valid_mask if image.mask is None else image.mask & image.valid_mask
+        footprint = compute_footprint_field(image, mask, seen, config, footprint_rng)
         parts.append(
             {
-                **compute_image_fields(image, seen, *compute_visible_stats(image), config),
+                **compute_image_fields(
+                    image, seen, *compute_visible_stats(image), config, footprint
+                ),
                 "robust_suction_wrench_resistance": rwr_k,
                 "seal": sealed_k.astype(np.uint8),
                 "obj_labels": np.full(n, task.object_index, np.int32),
@@ -731,7 +787,7 @@ def compute_task(obj, task: Task, config: DatasetConfig) -> tuple[dict[str, np.n
             }
         )
     if parts:
-        arrays = {f: np.concatenate([p[f] for p in parts]).astype(FIELD_DTYPES[f]) for f in FIELDS}
+        arrays = {f: np.concatenate([p[f] for p in parts]).astype(FIELD_DTYPES[f]) for f in fields}
     else:
         arrays = _empty_arrays(config)
     if not from_mesh:
@@ -1110,7 +1166,8 @@ def pack_dataset(
     for old in (out_dir / TENSORS_DIR).glob("*.npz"):
         old.unlink()
     dpf = config.datapoints_per_file
-    buffer: dict[str, list[np.ndarray]] = {f: [] for f in FIELDS}
+    fields = dataset_fields(config)
+    buffer: dict[str, list[np.ndarray]] = {f: [] for f in fields}
     held = 0
     file_sizes: list[int] = []
     image_labels, obj_labels = [], []
@@ -1119,10 +1176,10 @@ def pack_dataset(
     def flush(final: bool) -> None:
         nonlocal held
         while held >= dpf or (final and held > 0):
-            merged = {f: np.concatenate(buffer[f]) for f in FIELDS}
+            merged = {f: np.concatenate(buffer[f]) for f in fields}
             take = min(dpf, held)
             k = len(file_sizes)
-            for f in FIELDS:
+            for f in fields:
                 save_npz(tensor_path(out_dir, f, k), {NPZ_KEY: merged[f][:take]})
                 buffer[f] = [merged[f][take:]] if held > take else []
             file_sizes.append(take)
@@ -1138,8 +1195,8 @@ def pack_dataset(
         if entry.get("status") != "ok" or entry["count"] == 0:
             continue
         with np.load(out_dir / entry["shard"], allow_pickle=False) as shard:
-            arrays = {f: shard[f] for f in FIELDS}
-        for f in FIELDS:
+            arrays = {f: shard[f] for f in fields}
+        for f in fields:
             buffer[f].append(arrays[f])
         held += len(arrays["obj_labels"])
         image_labels.append(arrays["image_labels"])
@@ -1165,7 +1222,7 @@ def pack_dataset(
     data = {
         "generation": fingerprint,
         "complete": True,
-        "fields": {f: describe_field(example[f]) for f in FIELDS},
+        "fields": {f: describe_field(example[f]) for f in fields},
         "datapoints_per_file": dpf,
         "file_sizes": file_sizes,
         "num_datapoints": int(n),

@@ -41,6 +41,7 @@ STREAM_HEAP_OBJECTS = 11
 STREAM_SETTLE = 12
 STREAM_HEAP_IMAGES = 13
 STREAM_HEAP_LABELS = 14
+STREAM_HEAP_FOOTPRINT = 15
 VAL_FRACTION = 0.2
 """Share of the objects held out for validation when no validation objects are named."""
 
@@ -424,11 +425,12 @@ def compute_heap_task(objects, members, task: HeapTask, config):
     from suctionkit.candidates import sample_image_grasps
     from suctionkit.dataset.generate import (
         FIELD_DTYPES,
-        FIELDS,
         _empty_arrays,
         _noise_model,
         _primesense,
+        compute_footprint_field,
         compute_image_fields,
+        dataset_fields,
         task_rng,
     )
     from suctionkit.errors import DepthError
@@ -448,6 +450,8 @@ def compute_heap_task(objects, members, task: HeapTask, config):
     scene = create_heap_scene(objects, poses, bin_config)
     rng = task_rng(config.seed, task.name, STREAM_HEAP_IMAGES)
     label_rng = task_rng(config.seed, task.name, STREAM_HEAP_LABELS)
+    footprint_rng = task_rng(config.seed, task.name, STREAM_HEAP_FOOTPRINT)
+    fields = dataset_fields(config)
     intrinsics = _primesense()
     noise = _noise_model(config)
     parts = []
@@ -477,6 +481,7 @@ def compute_heap_task(objects, members, task: HeapTask, config):
             camera_origin=T_world_camera[:3, 3],
         )  # fmt: skip
         centroids, radii = compute_segment_stats_at(image, image.mask, bin_mask, seen.pixels)
+        footprint = compute_footprint_field(image, mask, seen, config, footprint_rng)
         n = len(seen)
         counts["grasps"] += n
         counts["touched"] += int(np.sum(labels.touched >= 0))
@@ -485,7 +490,7 @@ def compute_heap_task(objects, members, task: HeapTask, config):
         counts["sealed"] += int(labels.sealed.sum())
         parts.append(
             {
-                **compute_image_fields(image, seen, centroids, radii, config),
+                **compute_image_fields(image, seen, centroids, radii, config, footprint),
                 "robust_suction_wrench_resistance": labels.rwr,
                 "seal": labels.sealed.astype(np.uint8),
                 "obj_labels": members[labels.object_index],
@@ -495,7 +500,7 @@ def compute_heap_task(objects, members, task: HeapTask, config):
             }
         )
     if parts:
-        arrays = {f: np.concatenate([p[f] for p in parts]).astype(FIELD_DTYPES[f]) for f in FIELDS}
+        arrays = {f: np.concatenate([p[f] for p in parts]).astype(FIELD_DTYPES[f]) for f in fields}
     else:
         arrays = _empty_arrays(config)
     rwr = arrays["robust_suction_wrench_resistance"]

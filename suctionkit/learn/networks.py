@@ -30,14 +30,18 @@ DEPTH_MODES = ("pose_stream", "subtract", "offset_free")
 POSE_INPUTS = ("gripper_depth_m", "approach_angle_rad")
 """The authors' suction pose input: gripper depth (m) and approach angle (rad), ``hand_poses``
 columns 2 and 4. Always the first two inputs of the pose stream."""
-EXTRA_POSE_INPUTS = ("centroid_distance_m", "visible_radius_m")
+EXTRA_POSE_INPUTS = ("centroid_distance_m", "visible_radius_m", "footprint_rms_m")
 """Pose inputs an architecture may add after :data:`POSE_INPUTS` (beyond the paper), each the
 dataset field of that name: ``centroid_distance_m``, the distance from the grasp point to the
 centroid of the object's visible points (both from the same depth image, camera frame), and
 ``visible_radius_m``, the RMS distance of those points to their centroid. The first says where
 the mass is; the second how large the object looks, the image's cue to how heavy it is (the
 label's target wrench is the object's own weight, :data:`suctionkit.constants.DEFAULT_TARGET_MASS`,
-which no image shows)."""
+which no image shows). ``footprint_rms_m`` is the cup footprint's planarity in the same image
+at full resolution, the RMS distance of the object's points under the cup's disc from the
+approach plane, capped at 5 mm, which an unsupported footprint takes too
+(:func:`suctionkit.planarity.compute_footprint_input`): surface detail of a few millimetres,
+which decides the lip's seal, is finer than a 32 px thumbnail's pixels."""
 NUM_POSE_INPUTS = len(POSE_INPUTS)
 
 
@@ -228,6 +232,15 @@ ARCHITECTURES: dict[str, ArchitectureSpec] = {
             "gqcnn-cpu-of-cr48",
             depth_mode="offset_free",
             pose_inputs=POSE_INPUTS + ("centroid_distance_m", "visible_radius_m"),
+            crop_px=48,
+        ),
+        # ... with the footprint's full-resolution planarity, which the thumbnail's 2.5 mm
+        # pixels blur (rule 23, docs/results/validation_round14_rule23.md).
+        _cpu(
+            "gqcnn-cpu-of-cr48-fp",
+            depth_mode="offset_free",
+            pose_inputs=POSE_INPUTS
+            + ("centroid_distance_m", "visible_radius_m", "footprint_rms_m"),
             crop_px=48,
         ),
         # ... with twice the filters and a twice wider image fc (about 3.5 times the
