@@ -147,6 +147,23 @@ def test_heap_dataset_same_bytes_for_one_and_two_workers(heap_run, tmp_path):
     assert _digest(tmp_path / "two") == _digest(root / "one")
 
 
+def test_heap_dataset_footprint_field_changes_no_other_field(heap_run, tmp_path):
+    """``footprint_input`` on heaps: the field is read off the bin's object points and drawn
+    from a stream of its own, so every other field equals the run without it."""
+    from suctionkit.dataset.generate import FIELDS
+    from suctionkit.planarity import FOOTPRINT_RMS_CAP_M
+
+    specs, root = heap_run
+    config = TINY_HEAPS.replace(footprint_input=True)
+    generate_dataset(specs, tmp_path / "fp", config, workers=1, val_objects=["pill"])
+    plain, fp = open_dataset(root / "one"), open_dataset(tmp_path / "fp")
+    for field in FIELDS:
+        np.testing.assert_array_equal(fp.load_field(field), plain.load_field(field), field)
+    rms = fp.load_field("footprint_rms_m")
+    assert len(rms) == plain.num_datapoints
+    assert np.all(rms <= np.float32(FOOTPRINT_RMS_CAP_M)) and np.any(rms < 2.5e-3)
+
+
 def test_heap_dataset_resumes_where_it_stopped(heap_run, tmp_path):
     specs, root = heap_run
     out = tmp_path / "run"
