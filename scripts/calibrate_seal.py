@@ -16,7 +16,8 @@ nominal seal (roll 0) for every cup of a grid over ``num_vertices``, ``num_sprin
 ``max_stretch`` and ``height_m`` (the rest is the shipped cup). The cup with the highest
 Matthews correlation between its seal and the judge's, pooled over all rows, is the best; ties
 go to the earlier grid point. ``--contact-model FILE`` writes that cup as a contact-model file
-for ``suctionkit dataset generate --seal-contact-model``.
+for ``suctionkit dataset generate --seal-contact-model``. ``--grid NAME=V1,V2,...`` (repeatable)
+replaces one axis of the default grid, for example ``--grid max_stretch=0.05,0.03,0.02``.
 """
 
 from __future__ import annotations
@@ -150,6 +151,23 @@ def calibrate_seal(paths, grid=None) -> dict:
     }
 
 
+def parse_grid(items) -> dict:
+    """:data:`GRID` with the axes of ``items`` ("NAME=V1,V2,...") replaced."""
+    grid = dict(GRID)
+    for item in items:
+        name, _, values = item.partition("=")
+        if name not in GRID or not values:
+            raise SystemExit(
+                f"--grid {item!r}: use NAME=V1,V2,... with NAME one of {', '.join(GRID)}"
+            )
+        cast = int if name in ("num_vertices", "num_spring_samples") else float
+        try:
+            grid[name] = tuple(cast(v) for v in values.split(","))
+        except ValueError:
+            raise SystemExit(f"--grid {item!r}: {name} takes {cast.__name__} values") from None
+    return grid
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("trials", nargs="+", type=Path, help="trials.jsonl files")
@@ -157,10 +175,18 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--contact-model", type=Path, help="write the best cup as a contact-model file here"
     )
+    parser.add_argument(
+        "--grid",
+        action="append",
+        default=[],
+        metavar="NAME=V1,V2,...",
+        help="replace one axis of the default grid (repeatable)",
+    )
     args = parser.parse_args(argv)
-    record = calibrate_seal(args.trials)
+    record = calibrate_seal(args.trials, grid=parse_grid(args.grid))
     record["command"] = "python scripts/calibrate_seal.py " + " ".join(
         [str(p) for p in args.trials]
+        + [f"--grid {g}" for g in args.grid]
         + ["--json", str(args.json)]
         + (["--contact-model", str(args.contact_model)] if args.contact_model else [])
     )

@@ -60,3 +60,14 @@ def test_trials_of_the_test_set_are_refused(tmp_path):
     trials.write_text(json.dumps(rec) + "\n")
     with pytest.raises(ObjectSetError, match="test set"):
         cs.calibrate_seal([trials])
+
+
+def test_a_grid_axis_can_be_replaced_and_a_bad_one_is_refused_by_name():
+    cs = load_script("calibrate_seal")
+    grid = cs.parse_grid(["max_stretch=0.05,0.03", "num_vertices=24"])
+    assert grid["max_stretch"] == (0.05, 0.03) and grid["num_vertices"] == (24,)
+    assert grid["height_m"] == cs.GRID["height_m"]
+    with pytest.raises(SystemExit, match="stretch"):
+        cs.parse_grid(["stretch=0.1"])
+    with pytest.raises(SystemExit, match="num_vertices takes int"):
+        cs.parse_grid(["num_vertices=8.5"])
