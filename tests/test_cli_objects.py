@@ -112,3 +112,25 @@ def test_inspect_opens_an_object_of_a_folder(tmp_path, monkeypatch):
     assert shown["obj"].name == "a_box"
     inspect.create_inspector(parser.parse_args(["--objects", str(tmp_path), "ball"]))
     assert shown["obj"].name == "ball"
+
+
+def test_generate_held_out_curved_writes_lobed_validation_objects_only(tmp_path, capsys):
+    """``--families held-out-curved`` writes Adversarial blended-sphere objects, says they are
+    for validation only, and ``dataset generate`` refuses them like the other held-out set."""
+    out = tmp_path / "curved"
+    argv = ["objects", "generate", "--seed", "5", "--count", "2", "--families",
+            "held-out-curved", "--out", str(out)]  # fmt: skip
+    assert main(argv) == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["families"] == "held-out-curved"
+    assert "validation only" in manifest["description"]
+    assert [e["class"] for e in manifest["objects"]] == ["adversarial"] * 2
+    assert all(e["name"].startswith("blended_spheres_s5_") for e in manifest["objects"])
+    capsys.readouterr()
+    data = tmp_path / "data"
+    argv = ["dataset", "generate", "--objects", str(out), "--out", str(data), "--workers", "1",
+            "--no-progress"]  # fmt: skip
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert str(out) in err and "held-out-curved" in err and "must not" in err
+    assert not data.exists()

@@ -71,10 +71,13 @@ def test_descriptors():
     }
 
 
-OTHER_FAMILY_SEEDS = {"held-out": (1, 2), "household": (7, 8)}
+OTHER_FAMILY_SEEDS = {"held-out": (1, 2), "household": (7, 8), "held-out-curved": (1, 2)}
 """Seeds of the other family sets checked too: the held-out validation families (6 families,
-5 objects each over both seeds) and the household one (those of ``dexnet3-image-household``'s
-training and validation objects, 15 each)."""
+5 objects each over both seeds), the household one (those of ``dexnet3-image-household``'s
+training and validation objects, 15 each) and the curved held-out one (Adversarial only)."""
+FAMILY_COUNT = {"held-out-curved": 5}
+"""Objects per seed where not :data:`COUNT` (the curved family's level-set meshes take about
+2 s each)."""
 
 
 @pytest.fixture(scope="module")
@@ -86,8 +89,9 @@ def generated(tmp_path_factory):
     for families, family_seeds in seeds.items():
         for seed in family_seeds:
             folder = tmp_path_factory.mktemp(f"{families}_s{seed}")
+            count = FAMILY_COUNT.get(families, COUNT)
             out[families, seed] = generate_objects(
-                folder, seed=seed, count=COUNT, families=families
+                folder, seed=seed, count=count, families=families
             )
     return out
 
@@ -127,11 +131,14 @@ def test_no_generated_object_is_a_scaled_copy_of_a_test_mesh(generated, test_des
 
 def test_counts_per_class_are_kept(generated):
     """Every class gets its share of every seed's objects (none is dropped); the household
-    set has Typical families only."""
+    set has Typical families only, the curved held-out set Adversarial ones."""
     for (families, seed), (manifest, _) in generated.items():
         classes = [e["class"] for e in manifest["objects"]]
         if families == "household":
             assert classes == ["typical"] * COUNT, (seed, classes)
+            continue
+        if families == "held-out-curved":
+            assert classes == ["adversarial"] * FAMILY_COUNT[families], (seed, classes)
             continue
         for cls in ("basic", "typical", "adversarial"):
             assert classes.count(cls) == COUNT // 3, (families, seed, classes)

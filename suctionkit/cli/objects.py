@@ -35,6 +35,7 @@ def _names(text: str) -> tuple[str, ...]:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from suctionkit.cli.objectargs import add_repair_argument, positive_int
+    from suctionkit.objects.catalog import FAMILY_SETS
     from suctionkit.objects.classes import OBJECT_CLASSES
 
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
@@ -54,12 +55,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     gen.add_argument("--classes", type=_names, default=OBJECT_CLASSES, metavar="A,B",
                      help=f"with --count: classes to draw from, in turn "
                      f"(default {','.join(OBJECT_CLASSES)})")  # fmt: skip
-    gen.add_argument("--families", choices=("training", "household", "held-out"),
+    gen.add_argument("--families", choices=FAMILY_SETS,
                      default="training",
                      help="with --count: the training families (default), the household ones "
                      "(open containers, rounded solids: suctionkit.objects.household), or the "
                      "held-out ones, validation objects of shapes no network trains on "
-                     "(suctionkit.objects.heldout)")  # fmt: skip
+                     "(suctionkit.objects.heldout; held-out-curved: smooth lobed Adversarial "
+                     "solids, suctionkit.objects.heldout_curved)")  # fmt: skip
     gen.add_argument("--out", type=Path, default=None, metavar="DIR",
                      help="output folder (default fixtures/objects without --count; "
                      "required with it)")  # fmt: skip

@@ -14,7 +14,15 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from suctionkit.errors import ConfigError, MeshError, did_you_mean
-from suctionkit.objects import adversarial, basic, heldout, household, novel, typical
+from suctionkit.objects import (
+    adversarial,
+    basic,
+    heldout,
+    heldout_curved,
+    household,
+    novel,
+    typical,
+)
 from suctionkit.objects.classes import OBJECT_CLASSES
 from suctionkit.objects.primitives import trimesh_module
 from suctionkit.objects.recipes import LIMITS, Limits, ObjectRecipe, mm
@@ -28,7 +36,7 @@ manifests as ``training_families_version``; bumped whenever they change the writ
 
 GENERATORS: dict[str, Callable] = {
     f.__name__: f
-    for module in (basic, typical, adversarial, novel, household, heldout)
+    for module in (basic, typical, adversarial, novel, household, heldout, heldout_curved)
     for f in module.GENERATORS
 }
 """Generator functions by name, as recorded in the manifest's ``generator`` field."""
@@ -72,13 +80,17 @@ def build_recipes(rng: np.random.Generator) -> list[ObjectRecipe]:
     return recipes
 
 
-FAMILY_SETS = ("training", "household", "held-out")
+FAMILY_SETS = ("training", "household", "held-out", "held-out-curved")
 """Which families :func:`build_training_recipes` draws from: ``"training"``
 (:mod:`suctionkit.objects.novel`, for datasets and validation), ``"household"``
 (:mod:`suctionkit.objects.household`, open containers and rounded solids, added to datasets in
 round 11 with a stream of their own) or ``"held-out"`` (:mod:`suctionkit.objects.heldout`,
-validation only: no network trains on them)."""
-FAMILY_STREAMS = {"training": 2, "held-out": 3, "household": 4}
+validation only: no network trains on them) or ``"held-out-curved"``
+(:mod:`suctionkit.objects.heldout_curved`, smooth lobed Adversarial solids, validation only,
+added in round 15)."""
+HELD_OUT_FAMILY_SETS = ("held-out", "held-out-curved")
+"""The family sets for validation only: no dataset draws them, ``dataset generate`` refuses them."""
+FAMILY_STREAMS = {"training": 2, "held-out": 3, "household": 4, "held-out-curved": 5}
 """The second word of each family set's random stream (``default_rng([seed, stream])``)."""
 
 
@@ -89,7 +101,13 @@ def family_table(families: str = "training") -> dict:
             f"families={families!r} is unknown{did_you_mean(families, FAMILY_SETS)} "
             f"(known: {list(FAMILY_SETS)})"
         )
-    return {"training": novel, "household": household, "held-out": heldout}[families].FAMILIES
+    modules = {
+        "training": novel,
+        "household": household,
+        "held-out": heldout,
+        "held-out-curved": heldout_curved,
+    }
+    return modules[families].FAMILIES
 
 
 def build_training_recipes(

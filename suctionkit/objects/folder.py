@@ -86,10 +86,12 @@ def refuse_held_out(path: str | Path, use: str) -> None:
         families = json.loads(file.read_text()).get("families", "training")
     except (json.JSONDecodeError, AttributeError):
         return  # not a generated manifest; load_object_folder reports what is wrong with it
-    if families == "held-out":
+    from suctionkit.objects.catalog import HELD_OUT_FAMILY_SETS
+
+    if families in HELD_OUT_FAMILY_SETS:
         raise ObjectSetError(
             f"{path} holds held-out validation objects ({MANIFEST_NAME} says families "
-            f"'held-out'): {use} must not use them; generate training objects with "
+            f"{families!r}): {use} must not use them; generate training objects with "
             "`suctionkit objects generate --seed S --count N` (S != 0)"
         )
 

@@ -23,6 +23,7 @@ import numpy as np
 from suctionkit.errors import MeshError, did_you_mean
 from suctionkit.objects.catalog import (
     GENERATOR_VERSION,
+    HELD_OUT_FAMILY_SETS,
     TRAINING_FAMILIES_VERSION,
     build_recipes,
     build_training_recipes,
@@ -121,7 +122,7 @@ def generate_objects(
             f"suctionkit generated objects: {count} new objects of the {families} families, "
             f"none in the test set ({', '.join(dict.fromkeys(classes))}), seed {seed}"
         )
-        if families == "held-out":
+        if families in HELD_OUT_FAMILY_SETS:
             description += "; for validation only, never for training"
     if names is not None:
         unknown = sorted(set(names) - {r.name for r in recipes})
@@ -173,6 +174,13 @@ def _family_fields(families: str) -> dict:
         from suctionkit.objects.household import HOUSEHOLD_FAMILIES_VERSION
 
         return {"families": families, "household_families_version": HOUSEHOLD_FAMILIES_VERSION}
+    if families == "held-out-curved":
+        from suctionkit.objects.heldout_curved import HELD_OUT_CURVED_FAMILIES_VERSION
+
+        return {
+            "families": families,
+            "held_out_curved_families_version": HELD_OUT_CURVED_FAMILIES_VERSION,
+        }
     from suctionkit.objects.heldout import HELD_OUT_FAMILIES_VERSION
 
     return {"families": families, "held_out_families_version": HELD_OUT_FAMILIES_VERSION}
