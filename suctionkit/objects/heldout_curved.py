@@ -22,7 +22,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from suctionkit.objects.primitives import trimesh_module
+from suctionkit.objects.primitives import from_manifold, trimesh_module
 from suctionkit.objects.recipes import PRINTED, mm
 
 HELD_OUT_CURVED_FAMILIES_VERSION = "1.0"
@@ -71,13 +71,8 @@ def create_blended_spheres(centers_m, radii_m, blend_m, edge_m=0.0025, max_faces
             out = max(out, b) + blend_m * h * h / 4.0
         return float(out)
 
-    mesh = manifold3d.Manifold.level_set(sdf, [*lo, *hi], float(edge_m)).to_mesh()
+    out = from_manifold(manifold3d.Manifold.level_set(sdf, [*lo, *hi], float(edge_m)))
     tm = trimesh_module()
-    out = tm.Trimesh(
-        np.asarray(mesh.vert_properties)[:, :3].astype(np.float64),
-        np.asarray(mesh.tri_verts).astype(np.int64),
-        process=False,
-    )
     if len(out.faces) > max_faces:
         o3d_mesh = o3d.geometry.TriangleMesh(
             o3d.utility.Vector3dVector(out.vertices), o3d.utility.Vector3iVector(out.faces)
