@@ -29,6 +29,19 @@ def test_generate_new_objects_then_list_and_show_them(tmp_path, capsys):
     assert "class           typical" in shown and "closed: True" in shown
 
 
+def _assert_dataset_generate_refuses(objects, families, tmp_path, capsys):
+    """``dataset generate --objects OBJECTS`` exits 2 naming the folder and its family set, and
+    writes nothing."""
+    capsys.readouterr()
+    data = tmp_path / "data"
+    argv = ["dataset", "generate", "--objects", str(objects), "--out", str(data), "--workers",
+            "1", "--no-progress"]  # fmt: skip
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert str(objects) in err and families in err and "must not" in err
+    assert not data.exists()
+
+
 def test_held_out_objects_are_generated_marked_and_refused_as_training_data(tmp_path, capsys):
     """``--families held-out`` writes validation objects of the held-out families, says so in
     the manifest, and ``dataset generate`` refuses the folder without writing anything."""
@@ -42,14 +55,7 @@ def test_held_out_objects_are_generated_marked_and_refused_as_training_data(tmp_
     assert manifest["families"] == "held-out" and "validation only" in manifest["description"]
     held_out = {f for families in HELD_OUT.values() for f, _, _ in families}
     assert {e["name"].rsplit("_s5_", 1)[0] for e in manifest["objects"]} <= held_out
-    capsys.readouterr()
-    data = tmp_path / "data"
-    argv = ["dataset", "generate", "--objects", str(out), "--out", str(data), "--workers", "1",
-            "--no-progress"]  # fmt: skip
-    assert main(argv) == 2
-    err = capsys.readouterr().err
-    assert str(out) in err and "held-out" in err and "must not" in err
-    assert not data.exists()
+    _assert_dataset_generate_refuses(out, "'held-out'", tmp_path, capsys)
     assert main(["objects", "generate", "--families", "held-out"]) == 2
     assert "--families needs --count" in capsys.readouterr().err
 
@@ -126,11 +132,4 @@ def test_generate_held_out_curved_writes_lobed_validation_objects_only(tmp_path,
     assert "validation only" in manifest["description"]
     assert [e["class"] for e in manifest["objects"]] == ["adversarial"] * 2
     assert all(e["name"].startswith("blended_spheres_s5_") for e in manifest["objects"])
-    capsys.readouterr()
-    data = tmp_path / "data"
-    argv = ["dataset", "generate", "--objects", str(out), "--out", str(data), "--workers", "1",
-            "--no-progress"]  # fmt: skip
-    assert main(argv) == 2
-    err = capsys.readouterr().err
-    assert str(out) in err and "held-out-curved" in err and "must not" in err
-    assert not data.exists()
+    _assert_dataset_generate_refuses(out, "'held-out-curved'", tmp_path, capsys)
