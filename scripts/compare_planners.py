@@ -34,6 +34,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from evaluation.metrics import compute_average_precision  # noqa: E402
+from evaluation.records import RunError, load_trial_records  # noqa: E402
 
 CLASSES = ("basic", "typical", "adversarial")
 
@@ -48,23 +49,20 @@ def load_trials(spec: str, protocol: str = "novel") -> dict:
         raise SystemExit(f"{spec}: {path} not found (a suctionkit evaluate output folder?)")
     rows: dict = {}
     planners = set()
-    with path.open() as f:
-        for number, line in enumerate(f, 1):
-            if not line.strip():
-                continue
-            try:
-                record = json.loads(line)
-            except json.JSONDecodeError as err:
-                raise SystemExit(f"{path}, line {number}: not JSON ({err.msg})") from None
-            if record.get("protocol", "novel") != protocol:
-                continue
-            planners.add(record.get("planner"))
-            if record.get("planner") != planner or record.get("class") not in CLASSES:
-                continue
-            q, s = rows.setdefault(record["class"], {}).setdefault(record["object"], ([], []))
-            quality = record.get("quality")
-            q.append(math.nan if quality is None else float(quality))
-            s.append(bool(record["success"]))
+    try:
+        records = load_trial_records(path)
+    except RunError as err:
+        raise SystemExit(f"{spec}: {err}") from None
+    for record in records:
+        if record.get("protocol") != protocol:
+            continue
+        planners.add(record.get("planner"))
+        if record.get("planner") != planner or record.get("class") not in CLASSES:
+            continue
+        q, s = rows.setdefault(record["class"], {}).setdefault(record["object"], ([], []))
+        quality = record.get("quality")
+        q.append(math.nan if quality is None else float(quality))
+        s.append(bool(record["success"]))
     if not rows:
         raise SystemExit(
             f"{spec}: no {protocol} trials of planner {planner!r} in {path} "

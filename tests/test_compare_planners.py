@@ -17,11 +17,13 @@ def write_run(root: Path, rows: list[tuple]) -> Path:
     """A run folder whose ``trials.jsonl`` holds ``(planner, class, object, quality, success)``."""
     root.mkdir(parents=True, exist_ok=True)
     with (root / "trials.jsonl").open("w") as f:
-        for planner, cls, obj, quality, success in rows:
+        for trial, (planner, cls, obj, quality, success) in enumerate(rows):
             f.write(
                 json.dumps(
                     {
                         "protocol": "novel",
+                        "object_set": "val",
+                        "trial": trial,
                         "planner": planner,
                         "class": cls,
                         "object": obj,
