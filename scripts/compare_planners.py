@@ -111,6 +111,7 @@ def compare(
                 )
         sets.append((ta, tb))
     classes = [c for c in CLASSES if all(c in ta for ta, _ in sets)]
+    names = [{c: sorted(ta[c]) for c in classes} for ta, _ in sets]
     missing = [c for c in score_classes if c not in classes]
     if missing:
         raise SystemExit(
@@ -120,12 +121,11 @@ def compare(
     def figures(draws) -> dict:
         """Per side and class, the mean over sets of success (%) and AP (points)."""
         out = {side: {c: [0.0, 0.0] for c in classes} for side in (0, 1)}
-        for (ta, tb), set_draws in zip(sets, draws):
+        for (ta, tb), set_names, set_draws in zip(sets, names, draws):
             for c in classes:
-                names = sorted(ta[c])
-                draw = set_draws[c] if set_draws is not None else np.arange(len(names))
+                draw = set_draws[c] if set_draws is not None else np.arange(len(set_names[c]))
                 for side, trials in ((0, ta), (1, tb)):
-                    rate, ap = _figures(trials[c], names, draw)
+                    rate, ap = _figures(trials[c], set_names[c], draw)
                     out[side][c][0] += 100.0 * rate / len(sets)
                     out[side][c][1] += 100.0 * ap / len(sets)
         return out
@@ -140,8 +140,8 @@ def compare(
     observed = figures([None] * len(sets))
     a, b = summary(observed[0]), summary(observed[1])
     result = {
-        "first": [*specs_a],
-        "second": [*specs_b],
+        "first": list(specs_a),
+        "second": list(specs_b),
         "protocol": protocol,
         "score_classes": list(score_classes),
         "objects": {c: sum(len(ta[c]) for ta, _ in sets) for c in classes},
