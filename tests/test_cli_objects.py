@@ -133,3 +133,19 @@ def test_generate_held_out_curved_writes_lobed_validation_objects_only(tmp_path,
     assert [e["class"] for e in manifest["objects"]] == ["adversarial"] * 2
     assert all(e["name"].startswith("blended_spheres_s5_") for e in manifest["objects"])
     _assert_dataset_generate_refuses(out, "'held-out-curved'", tmp_path, capsys)
+
+
+def test_generate_held_out_smooth_writes_pebble_validation_objects_only(tmp_path, capsys):
+    """``--families held-out-smooth`` writes Adversarial pebbles, says they are for validation
+    only, and ``dataset generate`` refuses them like the other held-out sets."""
+    out = tmp_path / "smooth"
+    argv = ["objects", "generate", "--seed", "5", "--count", "2", "--families",
+            "held-out-smooth", "--out", str(out)]  # fmt: skip
+    assert main(argv) == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["families"] == "held-out-smooth"
+    assert manifest["held_out_smooth_families_version"] == "1.0"
+    assert "validation only" in manifest["description"]
+    assert [e["class"] for e in manifest["objects"]] == ["adversarial"] * 2
+    assert all(e["name"].startswith("smooth_pebble_s5_") for e in manifest["objects"])
+    _assert_dataset_generate_refuses(out, "'held-out-smooth'", tmp_path, capsys)

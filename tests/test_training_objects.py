@@ -71,13 +71,19 @@ def test_descriptors():
     }
 
 
-OTHER_FAMILY_SEEDS = {"held-out": (1, 2), "household": (7, 8), "held-out-curved": (1, 2)}
+OTHER_FAMILY_SEEDS = {
+    "held-out": (1, 2),
+    "household": (7, 8),
+    "held-out-curved": (1, 2),
+    "held-out-smooth": (1, 2),
+}
 """Seeds of the other family sets checked too: the held-out validation families (6 families,
 5 objects each over both seeds), the household one (those of ``dexnet3-image-household``'s
-training and validation objects, 15 each) and the curved held-out one (Adversarial only)."""
-FAMILY_COUNT = {"held-out-curved": 5}
+training and validation objects, 15 each) and the curved and smooth held-out ones (Adversarial
+only)."""
+FAMILY_COUNT = {"held-out-curved": 5, "held-out-smooth": 15}
 """Objects per seed where not :data:`COUNT` (the curved family's level-set meshes take about
-2 s each)."""
+2 s each, the smooth family's under 1 s)."""
 
 
 @pytest.fixture(scope="module")
@@ -131,13 +137,13 @@ def test_no_generated_object_is_a_scaled_copy_of_a_test_mesh(generated, test_des
 
 def test_counts_per_class_are_kept(generated):
     """Every class gets its share of every seed's objects (none is dropped); the household
-    set has Typical families only, the curved held-out set Adversarial ones."""
+    set has Typical families only, the curved and smooth held-out sets Adversarial ones."""
     for (families, seed), (manifest, _) in generated.items():
         classes = [e["class"] for e in manifest["objects"]]
         if families == "household":
             assert classes == ["typical"] * COUNT, (seed, classes)
             continue
-        if families == "held-out-curved":
+        if families in ("held-out-curved", "held-out-smooth"):
             assert classes == ["adversarial"] * FAMILY_COUNT[families], (seed, classes)
             continue
         for cls in ("basic", "typical", "adversarial"):

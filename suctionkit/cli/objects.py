@@ -61,7 +61,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                      "(open containers, rounded solids: suctionkit.objects.household), or the "
                      "held-out ones, validation objects of shapes no network trains on "
                      "(suctionkit.objects.heldout; held-out-curved: smooth lobed Adversarial "
-                     "solids, suctionkit.objects.heldout_curved)")  # fmt: skip
+                     "solids, suctionkit.objects.heldout_curved; held-out-smooth: light smooth "
+                     "convex Adversarial pebbles, suctionkit.objects.heldout_smooth)")  # fmt: skip
     gen.add_argument("--out", type=Path, default=None, metavar="DIR",
                      help="output folder (default fixtures/objects without --count; "
                      "required with it)")  # fmt: skip

@@ -19,6 +19,7 @@ from suctionkit.objects import (
     basic,
     heldout,
     heldout_curved,
+    heldout_smooth,
     household,
     novel,
     typical,
@@ -36,7 +37,16 @@ manifests as ``training_families_version``; bumped whenever they change the writ
 
 GENERATORS: dict[str, Callable] = {
     f.__name__: f
-    for module in (basic, typical, adversarial, novel, household, heldout, heldout_curved)
+    for module in (
+        basic,
+        typical,
+        adversarial,
+        novel,
+        household,
+        heldout,
+        heldout_curved,
+        heldout_smooth,
+    )
     for f in module.GENERATORS
 }
 """Generator functions by name, as recorded in the manifest's ``generator`` field."""
@@ -80,17 +90,24 @@ def build_recipes(rng: np.random.Generator) -> list[ObjectRecipe]:
     return recipes
 
 
-FAMILY_SETS = ("training", "household", "held-out", "held-out-curved")
+FAMILY_SETS = ("training", "household", "held-out", "held-out-curved", "held-out-smooth")
 """Which families :func:`build_training_recipes` draws from: ``"training"``
 (:mod:`suctionkit.objects.novel`, for datasets and validation), ``"household"``
 (:mod:`suctionkit.objects.household`, open containers and rounded solids, added to datasets in
 round 11 with a stream of their own) or ``"held-out"`` (:mod:`suctionkit.objects.heldout`,
 validation only: no network trains on them) or ``"held-out-curved"``
 (:mod:`suctionkit.objects.heldout_curved`, smooth lobed Adversarial solids, validation only,
-added in round 15)."""
-HELD_OUT_FAMILY_SETS = ("held-out", "held-out-curved")
+added in round 15) or ``"held-out-smooth"`` (:mod:`suctionkit.objects.heldout_smooth`, light
+smooth convex Adversarial pebbles, validation only, added in round 17)."""
+HELD_OUT_FAMILY_SETS = ("held-out", "held-out-curved", "held-out-smooth")
 """The family sets for validation only: no dataset draws them, ``dataset generate`` refuses them."""
-FAMILY_STREAMS = {"training": 2, "held-out": 3, "household": 4, "held-out-curved": 5}
+FAMILY_STREAMS = {
+    "training": 2,
+    "held-out": 3,
+    "household": 4,
+    "held-out-curved": 5,
+    "held-out-smooth": 6,
+}
 """The second word of each family set's random stream (``default_rng([seed, stream])``)."""
 
 
@@ -106,6 +123,7 @@ def family_table(families: str = "training") -> dict:
         "household": household,
         "held-out": heldout,
         "held-out-curved": heldout_curved,
+        "held-out-smooth": heldout_smooth,
     }
     return modules[families].FAMILIES
 

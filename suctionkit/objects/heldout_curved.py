@@ -52,12 +52,8 @@ def blended_spheres_field(points, centers_m, radii_m, blend_m) -> np.ndarray:
 
 def create_blended_spheres(centers_m, radii_m, blend_m, edge_m=0.0025, max_faces=4000):
     """The smooth union of spheres (``centers_m`` (K, 3), ``radii_m`` (K,)) with blend radius
-    ``blend_m``: the zero level set of :func:`blended_spheres_field` on a grid of ``edge_m``
-    (manifold3d's marching tetrahedra, closed and manifold by construction), decimated to at
-    most ``max_faces`` by Open3D's quadric decimation (kept only if it stays watertight)."""
-    import manifold3d
-    import open3d as o3d
-
+    ``blend_m``: the zero level set of :func:`blended_spheres_field` on a grid of ``edge_m``,
+    closed and manifold, decimated to at most ``max_faces`` (:func:`decimated_level_set`)."""
     c = np.asarray(centers_m, dtype=np.float64)
     r = np.asarray(radii_m, dtype=np.float64)
     pad = float(blend_m) + 2 * float(edge_m)
@@ -70,6 +66,17 @@ def create_blended_spheres(centers_m, radii_m, blend_m, edge_m=0.0025, max_faces
             h = max(blend_m - abs(out - b), 0.0) / blend_m
             out = max(out, b) + blend_m * h * h / 4.0
         return float(out)
+
+    return decimated_level_set(sdf, lo, hi, edge_m, max_faces)
+
+
+def decimated_level_set(sdf, lo, hi, edge_m, max_faces):
+    """The zero level set of ``sdf(x, y, z)`` (positive inside) in the box ``lo``-``hi`` on a
+    grid of ``edge_m`` (manifold3d's marching tetrahedra, closed and manifold by construction),
+    decimated to at most ``max_faces`` by Open3D's quadric decimation (kept only if it stays
+    watertight)."""
+    import manifold3d
+    import open3d as o3d
 
     out = from_manifold(manifold3d.Manifold.level_set(sdf, [*lo, *hi], float(edge_m)))
     tm = trimesh_module()

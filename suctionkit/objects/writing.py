@@ -181,6 +181,13 @@ def _family_fields(families: str) -> dict:
             "families": families,
             "held_out_curved_families_version": HELD_OUT_CURVED_FAMILIES_VERSION,
         }
+    if families == "held-out-smooth":
+        from suctionkit.objects.heldout_smooth import HELD_OUT_SMOOTH_FAMILIES_VERSION
+
+        return {
+            "families": families,
+            "held_out_smooth_families_version": HELD_OUT_SMOOTH_FAMILIES_VERSION,
+        }
     from suctionkit.objects.heldout import HELD_OUT_FAMILIES_VERSION
 
     return {"families": families, "held_out_families_version": HELD_OUT_FAMILIES_VERSION}
