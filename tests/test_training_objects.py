@@ -2,73 +2,31 @@
 test family or a scaled, reseeded or re-parameterised copy of a test mesh (DESIGN.md, "Novel
 means novel").
 
-Only ``generate_objects`` and the bundled files are used, so that the same file can be run
-against any version of the generator (it fails on the scaled-copy generator of a74f49d).
+Only ``generate_objects``, the bundled files and the copy test of
+:mod:`suctionkit.objects.twins` are used, so that the file judges any version of the generator
+(it fails on the scaled-copy generator of a74f49d).
 """
 
 from __future__ import annotations
 
 import json
 
-import numpy as np
 import pytest
 import trimesh
-from scipy.spatial.distance import pdist
 
 from suctionkit.objects.classes import BUNDLED_ROOT
+from suctionkit.objects.twins import bundled_descriptors, copy_of, shape_descriptor
 from suctionkit.objects.writing import generate_objects
 
 SEEDS = (1, 2, 3, 4)
 COUNT = 15
 """Objects per seed (5 per class): every training family appears over the four seeds."""
-COPY_GEOMETRY_TOL = 0.02
-"""Largest relative difference of the normalised principal moments and surface area for which
-two meshes count as scaled copies (a scaled copy differs by 0; a reseeded one by ~0.01)."""
-COPY_D2_TOL = 0.03
-"""... together with at most this L1 difference of their D2 shape distributions (a scaled copy
-differs by 0, a reseeded one by ~0.01; the nearest novel objects measured 0.03-0.10)."""
-
 BUNDLED = json.loads((BUNDLED_ROOT / "manifest.json").read_text())["objects"]
-
-
-def shape_descriptor(mesh) -> tuple[np.ndarray, np.ndarray]:
-    """Scale-invariant descriptors of a closed mesh.
-
-    Returns
-    -------
-    geometry : (4,) float64
-        Sorted principal moments of inertia of the uniform solid over ``V^(5/3)`` (V its
-        volume) and the surface area over ``V^(2/3)``.
-    d2 : (24,) float64
-        Histogram of the pairwise distances of 800 surface samples over their mean (the D2
-        shape distribution), on [0, 3], summing to about 1.
-    """
-    volume = mesh.volume
-    moments = np.linalg.eigvalsh(mesh.moment_inertia / mesh.density)
-    geometry = np.r_[np.sort(moments) / volume ** (5 / 3), mesh.area / volume ** (2 / 3)]
-    points, _ = trimesh.sample.sample_surface(mesh, 800, seed=0)
-    d = pdist(points)
-    d2 = np.histogram(d / d.mean(), bins=24, range=(0.0, 3.0))[0] / len(d)
-    return geometry, d2
-
-
-def copy_of(descriptor, references) -> list[str]:
-    """Names of the references that ``descriptor`` is a scaled copy of."""
-    geometry, d2 = descriptor
-    return [
-        name
-        for name, (g, h) in references.items()
-        if np.max(np.abs(geometry - g) / g) < COPY_GEOMETRY_TOL
-        and np.abs(d2 - h).sum() < COPY_D2_TOL
-    ]
 
 
 @pytest.fixture(scope="module")
 def test_descriptors():
-    return {
-        e["name"]: shape_descriptor(trimesh.load(BUNDLED_ROOT / e["file"], process=False))
-        for e in BUNDLED
-    }
+    return bundled_descriptors()
 
 
 OTHER_FAMILY_SEEDS = {

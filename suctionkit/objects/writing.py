@@ -132,15 +132,17 @@ def generate_objects(
                 f"{did_you_mean(unknown[0], [r.name for r in recipes])}"
             )
         recipes = [r for r in recipes if r.name in set(names)]
-    entries, objects = [], {}
+    entries, objects, skipped = [], {}, []
     for recipe in recipes:
         try:
             entry, loaded = _write_recipe(out, recipe, limits, count is None)
         except MeshError as exc:
             if count is None:
                 raise  # the bundled sets are exact: every object must be written
-            # A new variant that does not survive writing is dropped, not the whole set.
+            # A new variant that does not survive writing (or copies a test mesh) is dropped,
+            # not the whole set, and the manifest says so.
             log.warning("skipping generated object %s: %s", recipe.name, exc)
+            skipped.append({"name": recipe.name, "reason": str(exc)})
             continue
         objects[recipe.name] = loaded
         entries.append(entry)
@@ -161,6 +163,7 @@ def generate_objects(
         "units": "m",
         "frame": "origin at the centre of mass (uniform density volume centroid)",
         "objects": entries,
+        **({"skipped": skipped} if skipped else {}),
     }
     write_atomic(out / MANIFEST_NAME, to_manifest_text(manifest))
     return manifest, objects
@@ -200,6 +203,16 @@ def _write_recipe(out: Path, recipe, limits: Limits, bundled: bool):
     mesh = create_mesh(recipe.generator, recipe.params)
     check_object(mesh, recipe, limits)
     rel = Path(recipe.object_class) / f"{recipe.name}.obj"
+    if not bundled:
+        from suctionkit.objects.twins import bundled_descriptors, copy_of, shape_descriptor
+
+        twins = copy_of(shape_descriptor(mesh), bundled_descriptors())
+        if twins:
+            raise MeshError(
+                f"{rel}: a scaled copy of the test mesh {twins[0]} by the copy test of "
+                "suctionkit.objects.twins; a test object's copy never trains or tunes anything, "
+                "so it is not written"
+            )
     text = to_obj_text(
         mesh,
         header=[
