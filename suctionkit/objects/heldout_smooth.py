@@ -12,9 +12,13 @@ for such a family. Its objects are as light as the test set's Adversarial ones.
 
 Each pebble is the sublevel set of a log-sum-exp of random planes: a random convex polytope
 rounded everywhere by a softness ``k``. None is an ellipsoid or a sphere, and none is a test
-family or a training family (``tests/test_training_objects.py`` checks it against the test
-meshes). It is drawn only by ``suctionkit objects generate --families held-out-smooth``. No
-dataset preset draws it, and ``suctionkit dataset generate`` refuses a folder of it.
+family or a training family. A pebble can still match a test ellipsoid by the copy test (1 of
+99 in round 17's measurement), and ``objects generate`` drops such a draw
+(:mod:`suctionkit.objects.twins`; ``tests/test_training_objects.py`` checks seeds 1 and 2).
+Both planners succeed on about 98 % of pebbles (``docs/results/validation_round17_smooth.md``),
+so the family does not show the test set's Adversarial pattern. It is drawn only by
+``suctionkit objects generate --families held-out-smooth``. No dataset preset draws it, and
+``suctionkit dataset generate`` refuses a folder of it.
 
 Adversarial
     ``smooth_pebble``: 7-11 random planes, a random anisotropic scale (half-extents of 12-29 mm)

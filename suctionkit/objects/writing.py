@@ -109,7 +109,10 @@ def generate_objects(
     Raises
     ------
     MeshError
-        If any object fails its checks; nothing of that object is written.
+        If a bundled object fails its checks; nothing of that object is written. A generated
+        object (``count``) that fails them, or that the copy test of
+        :mod:`suctionkit.objects.twins` finds to be a scaled copy of a test mesh, is skipped
+        instead and listed under the manifest's ``skipped`` with the reason.
     """
 
     out = Path(out)
