@@ -120,32 +120,24 @@ def test_inspect_opens_an_object_of_a_folder(tmp_path, monkeypatch):
     assert shown["obj"].name == "ball"
 
 
-def test_generate_held_out_curved_writes_lobed_validation_objects_only(tmp_path, capsys):
-    """``--families held-out-curved`` writes Adversarial blended-sphere objects, says they are
-    for validation only, and ``dataset generate`` refuses them like the other held-out set."""
-    out = tmp_path / "curved"
-    argv = ["objects", "generate", "--seed", "5", "--count", "2", "--families",
-            "held-out-curved", "--out", str(out)]  # fmt: skip
+@pytest.mark.parametrize(
+    "families, family",
+    [("held-out-curved", "blended_spheres"), ("held-out-smooth", "smooth_pebble")],
+)
+def test_generate_adversarial_held_out_sets_write_validation_objects_only(
+    families, family, tmp_path, capsys
+):
+    """``--families held-out-curved`` (blended spheres) and ``held-out-smooth`` (pebbles) write
+    Adversarial objects of their one family, with the family set's version, say they are for
+    validation only, and ``dataset generate`` refuses them like the other held-out set."""
+    out = tmp_path / families
+    argv = ["objects", "generate", "--seed", "5", "--count", "2", "--families", families,
+            "--out", str(out)]  # fmt: skip
     assert main(argv) == 0
     manifest = json.loads((out / "manifest.json").read_text())
-    assert manifest["families"] == "held-out-curved"
+    assert manifest["families"] == families
+    assert manifest[families.replace("-", "_") + "_families_version"] == "1.0"
     assert "validation only" in manifest["description"]
     assert [e["class"] for e in manifest["objects"]] == ["adversarial"] * 2
-    assert all(e["name"].startswith("blended_spheres_s5_") for e in manifest["objects"])
-    _assert_dataset_generate_refuses(out, "'held-out-curved'", tmp_path, capsys)
-
-
-def test_generate_held_out_smooth_writes_pebble_validation_objects_only(tmp_path, capsys):
-    """``--families held-out-smooth`` writes Adversarial pebbles, says they are for validation
-    only, and ``dataset generate`` refuses them like the other held-out sets."""
-    out = tmp_path / "smooth"
-    argv = ["objects", "generate", "--seed", "5", "--count", "2", "--families",
-            "held-out-smooth", "--out", str(out)]  # fmt: skip
-    assert main(argv) == 0
-    manifest = json.loads((out / "manifest.json").read_text())
-    assert manifest["families"] == "held-out-smooth"
-    assert manifest["held_out_smooth_families_version"] == "1.0"
-    assert "validation only" in manifest["description"]
-    assert [e["class"] for e in manifest["objects"]] == ["adversarial"] * 2
-    assert all(e["name"].startswith("smooth_pebble_s5_") for e in manifest["objects"])
-    _assert_dataset_generate_refuses(out, "'held-out-smooth'", tmp_path, capsys)
+    assert all(e["name"].startswith(f"{family}_s5_") for e in manifest["objects"])
+    _assert_dataset_generate_refuses(out, f"'{families}'", tmp_path, capsys)
