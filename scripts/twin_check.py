@@ -30,8 +30,7 @@ def margins(folder, references) -> dict:
     out = {}
     for name in objects.names:
         descriptor = shape_descriptor(objects.load(name).trimesh)
-        nearest = min(references, key=lambda ref: copy_margin(descriptor, references[ref]))
-        out[name] = (copy_margin(descriptor, references[nearest]), nearest)
+        out[name] = min((copy_margin(descriptor, d), ref) for ref, d in references.items())
     return out
 
 
@@ -53,12 +52,13 @@ def main(argv=None) -> int:
                 n: {"test_mesh": ref, "margin": round(m, 2)}
                 for n, (m, ref) in rows.items()
                 if m < 1
-            },  # fmt: skip
+            },
         }
-        copies += [
-            f"{folder}/{n} copies {ref} (margin {m:.2f})" for n, (m, ref) in rows.items() if m < 1
-        ]
         row = table[str(folder)]
+        copies += [
+            f"{folder}/{n} copies {c['test_mesh']} (margin {c['margin']:.2f})"
+            for n, c in row["copies"].items()
+        ]
         print(f"{folder}: {row['objects']} objects, least margin {row['least_margin']:.2f}, "
               f"median {row['median_margin']:.2f}, {len(row['copies'])} copies")  # fmt: skip
     for line in copies:
